@@ -1,0 +1,85 @@
+//! Command-line interface. Each subcommand lives in its own file with its `Args` struct
+//! and a `run` function; physics modules never print, this layer does.
+
+use clap::{Parser, Subcommand};
+
+/// Kinetic theory and DEM of the homogeneous cooling of sphere–rod mixtures.
+#[derive(Debug, Parser)]
+#[command(name = "haff", version, about, long_about = None)]
+pub struct Cli {
+    /// The job to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {}
+}
+
+/// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    match e.downcast_ref::<crate::HaffError>() {
+        Some(crate::HaffError::OutOfRange { .. }) => 2,
+        _ => 1,
+    }
+}
+
+/// Print a clap error. Help and version go to stdout with status 0; a usage error is
+/// reduced to its first line (it names the flag and, through our value parsers, the
+/// allowed range) and exits with status 2.
+pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = e.print();
+            std::process::ExitCode::SUCCESS
+        }
+        _ => {
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: invalid command line");
+            eprintln!("{}", first.trim_end());
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+/// Value parsers shared by the subcommands: each returns a one-line message naming the
+/// allowed range (clap prefixes it with the flag).
+pub mod parse {
+    /// A finite number `>= 1` (aspect ratio ξ).
+    pub fn aspect_ratio(s: &str) -> Result<f64, String> {
+        finite(s).and_then(|x| if x >= 1.0 { Ok(x) } else { Err(format!("{x} is out of range: must be >= 1")) })
+    }
+
+    /// A number in the closed interval [0, 1] (composition β, restitution α).
+    pub fn unit_interval(s: &str) -> Result<f64, String> {
+        finite(s).and_then(|x| {
+            if (0.0..=1.0).contains(&x) { Ok(x) } else { Err(format!("{x} is out of range: must be in [0, 1]")) }
+        })
+    }
+
+    /// A finite number `> 0` (temperatures, tolerances).
+    pub fn positive(s: &str) -> Result<f64, String> {
+        finite(s).and_then(|x| if x > 0.0 { Ok(x) } else { Err(format!("{x} is out of range: must be > 0")) })
+    }
+
+    /// An integer `>= 1` (sample counts, grid points).
+    pub fn count(s: &str) -> Result<u64, String> {
+        match s.trim().parse::<u64>() {
+            Ok(n) if n >= 1 => Ok(n),
+            _ => Err(format!("'{s}' is out of range: must be an integer >= 1")),
+        }
+    }
+
+    fn finite(s: &str) -> Result<f64, String> {
+        match s.trim().parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!("'{s}' is not a finite number")),
+        }
+    }
+}

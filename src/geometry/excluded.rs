@@ -1,0 +1,1 @@
+//! Excluded-volume surfaces (THEORY.md §4).

@@ -1,0 +1,114 @@
+//! The spherocylinder ("rod") of aspect ratio ξ with the volume and mass of the unit sphere.
+
+use crate::error::{HaffError, Result};
+use crate::units::{MASS, PARTICLE_VOLUME, SPHERE_RADIUS};
+use std::f64::consts::PI;
+
+/// A solid, uniform spherocylinder whose volume and mass equal those of the sphere of
+/// diameter `d = 1` (THEORY.md §1).
+///
+/// Aspect ratio `ξ = (l + 2r)/(2r)`, so the cylinder length is `l = 2r(ξ − 1)` and the
+/// volume `V = π r² l + 4/3 π r³ = π r³ (2ξ − 2/3)`. Equal volume with the unit sphere,
+/// `V = π/6`, gives `r³ = 1 / (12 ξ − 4)` (lengths in `d`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rod {
+    /// Aspect ratio `ξ ≥ 1` (dimensionless).
+    pub xi: f64,
+    /// Radius of the cylinder and the caps, `r` (units of `d`).
+    pub radius: f64,
+    /// Cylinder length `l = 2r(ξ − 1)` (units of `d`).
+    pub length: f64,
+    /// Perpendicular moment of inertia `I` (units of `m d²`).
+    pub inertia: f64,
+}
+
+impl Rod {
+    /// The rod of aspect ratio `xi` with the volume of the unit sphere.
+    ///
+    /// Errors unless `xi` is finite and `xi ≥ 1` (flag `--xi`).
+    pub fn new(xi: f64) -> Result<Self> {
+        if !xi.is_finite() || xi < 1.0 {
+            return Err(HaffError::range("--xi", xi, "the aspect ratio must be a finite number >= 1"));
+        }
+        let radius = (1.0 / (12.0 * xi - 4.0)).cbrt();
+        let length = 2.0 * radius * (xi - 1.0);
+        Ok(Rod { xi, radius, length, inertia: perpendicular_inertia(radius, length) })
+    }
+
+    /// Half the cylinder length, `L = l/2` (units of `d`).
+    pub fn half_length(&self) -> f64 {
+        0.5 * self.length
+    }
+
+    /// Volume `V = π r² l + 4/3 π r³` (units of `d³`); equals `π/6` by construction.
+    pub fn volume(&self) -> f64 {
+        PI * self.radius * self.radius * self.length + 4.0 / 3.0 * PI * self.radius.powi(3)
+    }
+
+    /// The coupling `k = m / (2I)` that weighs lever arms in Eqs. (12) and (15) (units of `d⁻²`).
+    pub fn k(&self) -> f64 {
+        MASS / (2.0 * self.inertia)
+    }
+
+    /// Radius of the rod–sphere excluded spherocylinder, `R = r + σ` (units of `d`).
+    pub fn rs_contact_radius(&self) -> f64 {
+        self.radius + SPHERE_RADIUS
+    }
+}
+
+/// Perpendicular moment of inertia of a solid uniform spherocylinder of mass `m = 1`
+/// (THEORY.md §1):
+///
+/// `I = m_c (l²/12 + r²/4) + m_s (2r²/5 + l²/4 + 3 l r / 8)`,
+/// `m_c = m π r² l / V`, `m_s = m (4/3) π r³ / V`. Units `m d²`. Tends to `2/5 m r²` as `l → 0`.
+pub fn perpendicular_inertia(radius: f64, length: f64) -> f64 {
+    let (r, l) = (radius, length);
+    let v = PI * r * r * l + 4.0 / 3.0 * PI * r.powi(3);
+    let m_c = MASS * PI * r * r * l / v;
+    let m_s = MASS * 4.0 / 3.0 * PI * r.powi(3) / v;
+    m_c * (l * l / 12.0 + r * r / 4.0) + m_s * (2.0 * r * r / 5.0 + l * l / 4.0 + 3.0 * l * r / 8.0)
+}
+
+/// Volume of every particle, `π d³/6` (units of `d³`).
+pub fn particle_volume() -> f64 {
+    PARTICLE_VOLUME
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_volume_with_the_unit_sphere() {
+        for xi in [1.0, 1.25, 3.0, 10.0, 50.0] {
+            let rod = Rod::new(xi).unwrap();
+            // round-off of cbrt and a handful of products: a few ulp of π/6
+            assert!((rod.volume() - PARTICLE_VOLUME).abs() < 1e-14, "xi = {xi}");
+            assert!(((rod.length + 2.0 * rod.radius) / (2.0 * rod.radius) - xi).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn sphere_limit_of_the_inertia() {
+        // ξ = 1: a sphere of radius 1/2, I = 2/5 m r² = 0.1 exactly, so k = 5.
+        let rod = Rod::new(1.0).unwrap();
+        assert!((rod.inertia - 0.1).abs() < 1e-15);
+        assert!((rod.k() - 5.0).abs() < 1e-13);
+    }
+
+    #[test]
+    fn thin_rod_limit_of_the_inertia() {
+        // ξ → ∞: I → m l²/12, so k (l/2)² → 3/2 (THEORY.md §5). The correction is O(r/l).
+        let rod = Rod::new(1e4).unwrap();
+        let kl2 = rod.k() * rod.half_length().powi(2);
+        assert!((kl2 - 1.5).abs() < 1e-3, "k L² = {kl2}");
+    }
+
+    #[test]
+    fn rejects_short_or_non_finite_aspect_ratios() {
+        for xi in [0.99, -1.0, f64::NAN, f64::INFINITY] {
+            let e = Rod::new(xi).unwrap_err().to_string();
+            assert!(e.contains("--xi") && e.contains(">= 1"), "{e}");
+        }
+    }
+}

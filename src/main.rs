@@ -1,0 +1,18 @@
+//! `haff` command line: parse → checked options → run → report (hyperfine's flow).
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = match haff::cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return haff::cli::report_parse_error(e),
+    };
+    match haff::cli::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {e:#}");
+            ExitCode::from(haff::cli::exit_code(&e))
+        }
+    }
+}

@@ -1,0 +1,34 @@
+//! The internal unit system, stated once.
+//!
+//! Every quantity inside haff is expressed in **reduced units**:
+//!
+//! | quantity | unit |
+//! |---|---|
+//! | mass | the particle mass `m` (spheres and rods have the same mass) |
+//! | length | the diameter `d = 2σ` of the sphere whose volume equals a rod's |
+//! | temperature | `m ⟨u²⟩` — twice the kinetic energy per particle (THEORY.md §2), in the unit fixed by the caller (the DEM sets `T(0) = 1`) |
+//! | time | `d √(m / T(0))` in the DEM; the calculator's rates are per `n d² √(T/m)` |
+//! | number density `n` | `d⁻³` |
+//!
+//! The cooling coefficient `Γ̃` of Eq. (12) carries the dimension of an area, so it
+//! is printed in units of `d²`; `Γ = (1 − α²) n² T^{3/2} Γ̃ / √m` (THEORY.md §5).
+
+/// Particle mass `m` in reduced units.
+pub const MASS: f64 = 1.0;
+
+/// Diameter `d = 2σ` of the equal-volume sphere in reduced units.
+pub const SPHERE_DIAMETER: f64 = 1.0;
+
+/// Radius `σ` of the equal-volume sphere.
+pub const SPHERE_RADIUS: f64 = 0.5 * SPHERE_DIAMETER;
+
+/// Volume of one particle (sphere or rod), `V = π d³ / 6`.
+pub const PARTICLE_VOLUME: f64 = std::f64::consts::PI * SPHERE_DIAMETER * SPHERE_DIAMETER * SPHERE_DIAMETER / 6.0;
+
+/// Human-readable statement of the units, written into every table header and JSON output.
+pub const UNITS_STATEMENT: &str =
+    "reduced units: particle mass m = 1, length d = equal-volume sphere diameter = 1; \
+     areas and brackets in d^2; Gamma~ in d^2; temperatures are twice the kinetic energy per particle";
+
+/// √π, used by the Maxwellian prefactors.
+pub const SQRT_PI: f64 = 1.772_453_850_905_516;
