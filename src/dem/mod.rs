@@ -64,3 +64,4 @@
 //! `axis[k] = [ux, uy, uz, 0]`, `omega[k] = [ωx, ωy, ωz, 0]`.
 
 pub mod gpu;
+pub mod state;

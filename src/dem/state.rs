@@ -1,0 +1,88 @@
+//! Plain data shared by the DEM backends: the particle state, the contact model's
+//! parameters and the raw sums from which observables are formed. No logic lives here
+//! beyond constructors and sizes, so the CPU backend (f64, rayon) and the GPU backend
+//! (f32, wgpu) can both own the algorithms (see the model contract in [`crate::dem`]).
+
+/// How the dashpot coefficient `γ` of a contact is chosen (THEORY.md §7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Damping {
+    /// `γ` from the contact's own effective mass `μ` (THEORY.md §3): the model the kinetic
+    /// theory assumes, so every contact has restitution `α`. Default.
+    #[default]
+    ContactMass,
+    /// `γ` from the translational reduced mass `m/2` for every contact (the paper's choice).
+    ReducedMass,
+}
+
+/// Parameters of the contact model and the integrator (reduced units, `crate::units`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Model {
+    /// Side `B` of the periodic cube (units of `d`).
+    pub box_len: f64,
+    /// Sphere radius `σ = 1/2` (units of `d`).
+    pub sphere_radius: f64,
+    /// Rod radius `r` (units of `d`).
+    pub rod_radius: f64,
+    /// Rod half-length `L = l/2` (units of `d`).
+    pub rod_half_length: f64,
+    /// Rod perpendicular moment of inertia `I` (units of `m d²`).
+    pub rod_inertia: f64,
+    /// Spring constant `k` (units of `T(0)/d²`).
+    pub stiffness: f64,
+    /// Normal restitution coefficient `α ∈ (0, 1]`.
+    pub alpha: f64,
+    /// Damping model.
+    pub damping: Damping,
+    /// Time step `Δt` (units of `d √(m/T(0))`, simulated clock).
+    pub dt: f64,
+}
+
+/// Particle state. Spheres are indices `0..n_spheres` of `pos`/`vel`; rods follow, and
+/// rod `k` (particle `n_spheres + k`) has `axis[k]` and `omega[k]`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct State {
+    /// Number of spheres `N_S`.
+    pub n_spheres: usize,
+    /// Centres `x`, wrapped into `[0, B)³`.
+    pub pos: Vec<[f64; 3]>,
+    /// Velocities `v`.
+    pub vel: Vec<[f64; 3]>,
+    /// Rod axes `u` (unit vectors), one per rod.
+    pub axis: Vec<[f64; 3]>,
+    /// Rod angular velocities `ω ⊥ u`, one per rod.
+    pub omega: Vec<[f64; 3]>,
+}
+
+impl State {
+    /// Total number of particles `N`.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+    /// Number of rods `N_R`.
+    pub fn n_rods(&self) -> usize {
+        self.axis.len()
+    }
+}
+
+/// Raw sums over the particles from which the observables are formed (simulated units;
+/// the caller applies the rescaling factor). Both backends return this.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Sums {
+    /// `Σ m v²` over spheres.
+    pub sphere_mv2: f64,
+    /// `Σ m v²` over rods.
+    pub rod_mv2: f64,
+    /// `Σ I ω²` over rods.
+    pub rod_iw2: f64,
+    /// Total momentum `Σ m v`.
+    pub momentum: [f64; 3],
+    /// Largest overlap `δ` among the current contacts (units of `d`).
+    pub max_overlap: f64,
+    /// Number of pairs in contact (`δ > 0`) at the last force evaluation.
+    pub contacts: u64,
+}
