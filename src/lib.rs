@@ -14,6 +14,7 @@ pub mod dem;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod theory;
 pub mod units;
 
 pub use error::{HaffError, Result};

@@ -1,6 +1,9 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub mod format;
+pub mod gamma;
+
 use clap::{Parser, Subcommand};
 
 /// Kinetic theory and DEM of the homogeneous cooling of sphere–rod mixtures.
@@ -14,11 +17,16 @@ pub struct Cli {
 
 /// Subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Cooling coefficient Γ̃ of Eq. (12) for a mixture, with its error.
+    Gamma(gamma::GammaArgs),
+}
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Gamma(a) => gamma::run(a),
+    }
 }
 
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.

@@ -1,0 +1,32 @@
+//! Printing numbers with their errors: the value is rounded to the decimal place of the
+//! error's second significant digit, so every printed digit is meaningful.
+
+/// `value ± error` with as many decimals as the error supports (two significant digits
+/// of the error). An exact value (`error == 0`) prints in full (shortest round-trip form).
+pub fn with_error(value: f64, error: f64) -> String {
+    if !(error.is_finite() && error > 0.0) {
+        return format!("{value} (exact)");
+    }
+    let place = error.log10().floor() as i32; // leading digit of the error at 10^place
+    let decimals = (1 - place).clamp(0, 17) as usize;
+    if value.abs() >= 1e-3 && value.abs() < 1e7 && decimals <= 17 {
+        format!("{value:.decimals$} ± {error:.1e}")
+    } else {
+        let exp = value.abs().log10().floor() as i32;
+        let mant_decimals = (exp - place + 1).clamp(0, 17) as usize;
+        format!("{value:.mant_decimals$e} ± {error:.1e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_error;
+
+    #[test]
+    fn rounds_to_the_error() {
+        assert_eq!(with_error(1.234_567_89, 0.0012), "1.2346 ± 1.2e-3");
+        assert_eq!(with_error(23.213_148_624_159, 7.6e-13), "23.21314862415939 ± 7.6e-13");
+        assert_eq!(with_error(12.566370614359172, 0.0), "12.566370614359172 (exact)");
+        assert_eq!(with_error(1.5e-8, 2.5e-11), "1.500e-8 ± 2.5e-11");
+    }
+}

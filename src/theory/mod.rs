@@ -1,0 +1,18 @@
+//! Mean-field kinetic theory of the cooling of sphere–rod mixtures (paper Sec. II,
+//! THEORY.md §5): brackets over the excluded-volume surfaces, the cooling coefficient
+//! `Γ̃` of Eq. (12), its equipartition form Eq. (15) and Haff's law.
+//!
+//! Two evaluators compute every bracket: a deterministic [`reference`] quadrature (the
+//! `quadrature` crate's double-exponential rule, nested, with an error estimate, and
+//! closed forms where they exist) and the [`sampling`] estimators that draw points on
+//! the surfaces in proportion to their area (importance sampling), with a standard error.
+
+pub mod brackets;
+pub mod cooling;
+pub mod estimate;
+pub mod reference;
+pub mod sampling;
+
+pub use brackets::Method;
+pub use cooling::{GammaResult, Temperatures};
+pub use estimate::Estimate;

@@ -1,0 +1,230 @@
+//! Monte-Carlo evaluators of the brackets: points drawn on the excluded-volume surfaces
+//! in proportion to their area (importance sampling), with a standard error.
+//!
+//! Reproducibility: the work is cut into fixed work items (chunks of samples, or
+//! replicates), each with its own Xoshiro256++ stream seeded from `(seed, bracket,
+//! item)`, and partial sums are reduced in item order — the same seed gives the same
+//! number for any thread count.
+//!
+//! Three estimators:
+//! - [`Sampler::Importance`]: i.i.d. geometric points (orientations, position, normal, lever arms)
+//!   with density ∝ area element, `⟨Φ⟩ ≈ A · mean Φ`, standard error `A · s/√N`.
+//! - [`Sampler::Lattice`] (default): stratified by piece, each piece's reduced coordinates
+//!   (area-uniform) covered by a randomly shifted rank-1 Fibonacci lattice with the
+//!   tent (baker's) transform, `R = 16` independent shifts; the error is the standard
+//!   error over the replicates, so it stays honest while converging like `N^{-2}` up to logs.
+//! - [`Sampler::Naive`]: the baseline — piece uniform, `cos ψ` uniform, position uniform on
+//!   the piece, weighted by the area Jacobian (`n_pieces · A_piece(ψ)`).
+
+use super::Estimate;
+use crate::geometry::Rod;
+use crate::geometry::excluded::{RrPiece, RrSurface, RsPiece, RsSurface};
+use rand::SeedableRng;
+use rand::Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+
+/// Which Monte-Carlo estimator to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampler {
+    /// Stratified randomized lattice over the area-uniform coordinates (default).
+    #[default]
+    Lattice,
+    /// Independent area-weighted geometric points.
+    Importance,
+    /// Uniform surface parameters weighted by the area Jacobian (the baseline).
+    Naive,
+}
+
+/// Samples per work item of the i.i.d. estimators.
+const CHUNK: u64 = 4096;
+/// Independent random shifts of the lattice estimator.
+pub const REPLICATES: u64 = 16;
+
+/// Stream tags, so that the brackets never share random numbers.
+#[derive(Debug, Clone, Copy)]
+#[repr(u64)]
+enum Tag {
+    Rr = 1,
+    Rs = 2,
+}
+
+/// A reproducible random stream for work item `item` of bracket `tag`.
+fn stream(seed: u64, tag: Tag, item: u64) -> Xoshiro256PlusPlus {
+    // SplitMix64 finaliser over the three words: distinct items get unrelated seeds.
+    let mut z = seed ^ (tag as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ item.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    Xoshiro256PlusPlus::seed_from_u64(z ^ (z >> 31))
+}
+
+/// Running sums of a chunk: count, Σx, Σx² (Welford would not change f64 results here:
+/// the chunks are short and the values O(1)).
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: f64,
+    sum: f64,
+    sum_sq: f64,
+}
+
+impl Moments {
+    fn push(&mut self, x: f64) {
+        self.n += 1.0;
+        self.sum += x;
+        self.sum_sq += x * x;
+    }
+    fn merge(self, o: Moments) -> Moments {
+        Moments { n: self.n + o.n, sum: self.sum + o.sum, sum_sq: self.sum_sq + o.sum_sq }
+    }
+    /// Mean and standard error of the mean, with the round-off floor of the sums.
+    fn mean_and_se(&self) -> (f64, f64) {
+        let mean = self.sum / self.n;
+        let var = ((self.sum_sq - self.n * mean * mean) / (self.n - 1.0)).max(0.0);
+        (mean, (var / self.n).sqrt().hypot(roundoff(self.n, mean)))
+    }
+}
+
+/// Run `n` samples in chunks of [`CHUNK`] in parallel, reducing in chunk order.
+fn iid<S: Fn(&mut Xoshiro256PlusPlus) -> f64 + Sync>(n: u64, seed: u64, tag: Tag, draw: S) -> Moments {
+    let chunks = n.div_ceil(CHUNK);
+    let parts: Vec<Moments> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut rng = stream(seed, tag, c);
+            let len = CHUNK.min(n - c * CHUNK);
+            let mut m = Moments::default();
+            for _ in 0..len {
+                m.push(draw(&mut rng));
+            }
+            m
+        })
+        .collect();
+    parts.into_iter().fold(Moments::default(), Moments::merge)
+}
+
+/// `⟨Φ⟩_RR` from `n` samples (THEORY.md §4), units of `d²` times those of `Φ`.
+pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64, sampler: Sampler) -> Estimate {
+    let surf = RrSurface::new(*rod);
+    match sampler {
+        Sampler::Importance => {
+            let m = iid(n, seed, Tag::Rr, |rng| {
+                let p = surf.sample(rng);
+                phi(p.a1_sq + p.a2_sq)
+            });
+            let (mean, se) = m.mean_and_se();
+            Estimate::new(mean, se).scale(surf.area())
+        }
+        Sampler::Naive => {
+            let m = iid(n, seed, Tag::Rr, |rng| {
+                let piece = RrPiece::ALL[rng.random_range(0..3)];
+                let c: f64 = rng.random();
+                let p = surf.sample_on(piece, c, rng);
+                3.0 * surf.piece_area_at(piece, c) * phi(p.a1_sq + p.a2_sq)
+            });
+            let (mean, se) = m.mean_and_se();
+            Estimate::new(mean, se)
+        }
+        Sampler::Lattice => {
+            let phi = &phi;
+            let pieces: Vec<(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)> = RrPiece::ALL
+                .iter()
+                .map(|&piece| {
+                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> =
+                        Box::new(move |w1, w2| phi(surf.lever_sum(piece, w1, w2)));
+                    (surf.piece_area(piece), g)
+                })
+                .collect();
+            lattice(&pieces, n, seed, Tag::Rr, 2)
+        }
+    }
+}
+
+/// `⟨Φ⟩_RS` from `n` samples (THEORY.md §4).
+pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64, sampler: Sampler) -> Estimate {
+    let surf = RsSurface::new(*rod);
+    match sampler {
+        Sampler::Importance => {
+            let m = iid(n, seed, Tag::Rs, |rng| phi(surf.sample(rng).a1_sq));
+            let (mean, se) = m.mean_and_se();
+            Estimate::new(mean, se).scale(surf.area())
+        }
+        Sampler::Naive => {
+            let m = iid(n, seed, Tag::Rs, |rng| {
+                let piece = RsPiece::ALL[rng.random_range(0..2)];
+                let p = surf.sample_on(piece, rng);
+                2.0 * surf.piece_area(piece) * phi(p.a1_sq)
+            });
+            let (mean, se) = m.mean_and_se();
+            Estimate::new(mean, se)
+        }
+        Sampler::Lattice => {
+            let phi = &phi;
+            let pieces: Vec<(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)> = RsPiece::ALL
+                .iter()
+                .map(|&piece| {
+                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> = Box::new(move |w, _| phi(surf.lever(piece, w)));
+                    (surf.piece_area(piece), g)
+                })
+                .collect();
+            lattice(&pieces, n, seed, Tag::Rs, 1)
+        }
+    }
+}
+
+/// Largest Fibonacci number `F_k ≤ n` (at least 2) with its predecessor `F_{k−1}`.
+fn fibonacci_at_most(n: u64) -> (u64, u64) {
+    let (mut a, mut b) = (1u64, 2u64);
+    while a + b <= n {
+        (a, b) = (b, a + b);
+    }
+    (b, a)
+}
+
+/// Tent (baker's) transform `x ↦ 1 − |2x − 1|`: makes a lattice rule second order for
+/// smooth non-periodic integrands.
+#[inline]
+fn tent(x: f64) -> f64 {
+    1.0 - (2.0 * x - 1.0).abs()
+}
+
+/// Stratified randomized-lattice estimate of `Σ_p A_p ∫_{[0,1]^dim} g_p`: each piece gets
+/// `n / (R · pieces)` points per replicate (a Fibonacci lattice in 2-D, equispaced in 1-D),
+/// every replicate shifts all lattices by its own uniform random vector; the replicates
+/// are independent and unbiased, so their spread gives an honest standard error.
+fn lattice(pieces: &[(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)], n: u64, seed: u64, tag: Tag, dim: usize) -> Estimate {
+    let active: Vec<_> = pieces.iter().filter(|(a, _)| *a > 0.0).collect();
+    let per_piece = (n / (REPLICATES * active.len() as u64)).max(2);
+    let (m, stride) = if dim == 2 { fibonacci_at_most(per_piece) } else { (per_piece, 1) };
+    let inv = 1.0 / m as f64;
+    let reps: Vec<f64> = (0..REPLICATES)
+        .into_par_iter()
+        .map(|r| {
+            let mut rng = stream(seed, tag, r);
+            active
+                .iter()
+                .map(|(area, g)| {
+                    let (d1, d2): (f64, f64) = (rng.random(), rng.random());
+                    let mut sum = 0.0;
+                    for i in 0..m {
+                        let x1 = (i as f64 * inv + d1).fract();
+                        let x2 = (((i * stride) % m) as f64 * inv + d2).fract();
+                        sum += g(tent(x1), tent(x2));
+                    }
+                    area * sum * inv
+                })
+                .sum::<f64>()
+        })
+        .collect();
+    let r = REPLICATES as f64;
+    let mean = reps.iter().sum::<f64>() / r;
+    let var = reps.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (r - 1.0);
+    Estimate::new(mean, (var / r).sqrt().hypot(roundoff((m * REPLICATES) as f64, mean)))
+}
+
+/// Round-off floor of a mean of `n` f64 terms, `√n · ε · |mean|` (random-walk accumulation):
+/// keeps the reported error honest where the statistical spread vanishes (constant
+/// integrands, `ξ → 1`).
+fn roundoff(n: f64, mean: f64) -> f64 {
+    n.sqrt() * f64::EPSILON * mean.abs()
+}
