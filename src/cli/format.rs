@@ -18,6 +18,16 @@ pub fn with_error(value: f64, error: f64) -> String {
     }
 }
 
+/// `value` in scientific notation with the significant digits its absolute `error`
+/// supports (up to the error's second significant digit; 16 at most). For tables.
+pub fn sig(value: f64, error: f64) -> String {
+    if value == 0.0 || !(error > 0.0) {
+        return format!("{value:.15e}");
+    }
+    let decimals = (value.abs().log10().floor() - error.log10().floor() + 1.0).clamp(0.0, 15.0) as usize;
+    format!("{value:.decimals$e}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::with_error;
@@ -28,5 +38,7 @@ mod tests {
         assert_eq!(with_error(23.213_148_624_159, 7.6e-13), "23.21314862415939 ± 7.6e-13");
         assert_eq!(with_error(12.566370614359172, 0.0), "12.566370614359172 (exact)");
         assert_eq!(with_error(1.5e-8, 2.5e-11), "1.500e-8 ± 2.5e-11");
+        assert_eq!(super::sig(23.213_148_624_159, 7.6e-13), "2.32131486241594e1");
+        assert_eq!(super::sig(1.0, 0.05), "1.00e0");
     }
 }

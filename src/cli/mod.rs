@@ -1,8 +1,10 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub mod accuracy;
 pub mod format;
 pub mod gamma;
+pub mod tables;
 
 use clap::{Parser, Subcommand};
 
@@ -20,12 +22,18 @@ pub struct Cli {
 pub enum Command {
     /// Cooling coefficient Γ̃ of Eq. (12) for a mixture, with its error.
     Gamma(gamma::GammaArgs),
+    /// Write the D_RR, D_RS table of Eq. (15) (tables/d_rr_d_rs.csv).
+    Tables(tables::TablesArgs),
+    /// Measure speed against error of the evaluators (tables/speed_vs_error.csv).
+    Accuracy(accuracy::AccuracyArgs),
 }
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Gamma(a) => gamma::run(a),
+        Command::Tables(a) => tables::run(a),
+        Command::Accuracy(a) => accuracy::run(a),
     }
 }
 

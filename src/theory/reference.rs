@@ -42,10 +42,11 @@ pub fn integrate_unit_interval<G: Fn(f64) -> f64>(g: G, tol: f64) -> Estimate {
 }
 
 /// `⟨Φ⟩_RR = Σ_pieces A_piece ∫₀¹∫₀¹ Φ(X(w₁, w₂)) dw₁ dw₂` (THEORY.md §4; units of `d²`
-/// times those of `Φ`) to relative error about `rel_tol` (of `⟨1⟩_RR · max|Φ|` scale).
+/// times those of `Φ`) to an absolute error about `rel_tol · max(|Φ(0)|, |Φ(2L²)|)` per unit area.
 pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RrSurface::new(*rod);
-    let scale = phi(0.0).abs().max(1e-300);
+    // the integrand's scale: Φ is monotone in X on [0, 2L²] for every integrand of Eq. (12)
+    let scale = phi(0.0).abs().max(phi(2.0 * rod.half_length().powi(2)).abs()).max(1e-300);
     let mut total = Estimate::exact(0.0);
     for piece in RrPiece::ALL {
         let area = surf.piece_area(piece);
@@ -62,7 +63,7 @@ pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimat
 /// `⟨Φ⟩_RS = 2π R l ∫₀¹ Φ(λ w²) dw + 4π R² ∫₀¹ Φ(λ(1 − w²)) dw` (THEORY.md §4).
 pub fn bracket_rs<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RsSurface::new(*rod);
-    let scale = phi(0.0).abs().max(1e-300);
+    let scale = phi(0.0).abs().max(phi(rod.half_length().powi(2)).abs()).max(1e-300);
     let mut total = Estimate::exact(0.0);
     for piece in RsPiece::ALL {
         let area = surf.piece_area(piece);

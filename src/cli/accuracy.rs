@@ -1,0 +1,180 @@
+//! `haff accuracy`: speed against error of every evaluator (tables/speed_vs_error.csv).
+//!
+//! For each target — `D_RR(ξ = 3)` and `Γ̃` at unequal temperatures — and each requested
+//! relative error, the quadrature runs at that tolerance and each sampler doubles its
+//! sample count until its *reported* relative error meets the request (or its time budget
+//! runs out: then the row holds the best it reached). The *achieved* error is measured
+//! against the quadrature at tolerance 1e-14.
+
+use super::parse;
+use crate::geometry::Rod;
+use crate::theory::sampling::Sampler;
+use crate::theory::{Estimate, Method, Temperatures, cooling};
+use crate::units::UNITS_STATEMENT;
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `haff accuracy`.
+#[derive(Debug, clap::Args)]
+pub struct AccuracyArgs {
+    /// Wall-clock budget per sampler and requested error, in seconds (> 0).
+    #[arg(long, value_parser = parse::positive, default_value_t = 3.0)]
+    pub budget: f64,
+    /// Output file (written atomically).
+    #[arg(long, default_value = "tables/speed_vs_error.csv")]
+    pub out: PathBuf,
+}
+
+/// A quantity whose evaluation is timed.
+#[derive(Debug, Clone, Copy)]
+pub enum Target {
+    /// `D_RR` of Eq. (15) at ξ = 3.
+    DrrXi3,
+    /// `Γ̃` of Eq. (12) at ξ = 3, β = 0.5, T_S = 1, T_R = 0.8, θ = 0.4.
+    GammaUnequal,
+}
+
+impl Target {
+    /// Name in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::DrrXi3 => "d_rr_xi3",
+            Target::GammaUnequal => "gamma_unequal_xi3_beta0.5_ts1_tr0.8_theta0.4",
+        }
+    }
+
+    /// Evaluate with `method`.
+    pub fn eval(self, method: Method) -> Estimate {
+        let rod = Rod::new(3.0).expect("ξ = 3 is valid");
+        match self {
+            Target::DrrXi3 => cooling::d_rr(&rod, method),
+            Target::GammaUnequal => {
+                let t = Temperatures { t_s: 1.0, t_r: 0.8, theta: 0.4 };
+                cooling::gamma_tilde(&rod, 0.5, &t, method).expect("β = 0.5 is valid").gamma_tilde
+            }
+        }
+    }
+}
+
+/// One row of the table.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Target name.
+    pub target: &'static str,
+    /// Evaluator name.
+    pub evaluator: String,
+    /// Requested relative error.
+    pub requested: f64,
+    /// Relative error the evaluator reported.
+    pub reported: f64,
+    /// Relative error against the 1e-14 quadrature.
+    pub achieved: f64,
+    /// Points per bracket (sampling).
+    pub samples: Option<u64>,
+    /// Seconds per evaluation.
+    pub seconds: f64,
+    /// Relative variance per sample, `N (σ/v)²` (sampling).
+    pub rel_variance_per_sample: Option<f64>,
+}
+
+/// Requested relative errors.
+pub const REQUESTS: [f64; 3] = [1e-3, 1e-6, 1e-9];
+
+/// Measure every row; `budget` seconds per sampler and request.
+pub fn measure(budget: f64) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for target in [Target::DrrXi3, Target::GammaUnequal] {
+        let best = target.eval(Method::Quadrature { rel_tol: 1e-14 }).value;
+        for &req in &REQUESTS {
+            let m = Method::Quadrature { rel_tol: req };
+            let (e, secs) = timed_median(|| target.eval(m));
+            rows.push(Row {
+                target: target.name(),
+                evaluator: "quadrature".into(),
+                requested: req,
+                reported: e.relative_error(),
+                achieved: ((e.value - best) / best).abs(),
+                samples: None,
+                seconds: secs,
+                rel_variance_per_sample: None,
+            });
+            for sampler in [Sampler::Lattice, Sampler::Importance, Sampler::Naive] {
+                let start = Instant::now();
+                let mut n = 1u64 << 10;
+                let (e, secs) = loop {
+                    let m = Method::Sampling { sampler, samples: n, seed: 1 };
+                    let t0 = Instant::now();
+                    let e = target.eval(m);
+                    let secs = t0.elapsed().as_secs_f64();
+                    // stop when met, or when doubling again would overrun the budget
+                    if e.relative_error() <= req || start.elapsed().as_secs_f64() + 2.0 * secs > budget {
+                        break (e, secs);
+                    }
+                    n *= 2;
+                };
+                rows.push(Row {
+                    target: target.name(),
+                    evaluator: format!("sampling:{}", format!("{sampler:?}").to_lowercase()),
+                    requested: req,
+                    reported: e.relative_error(),
+                    achieved: ((e.value - best) / best).abs(),
+                    samples: Some(n),
+                    seconds: secs,
+                    rel_variance_per_sample: Some(n as f64 * e.relative_error().powi(2)),
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// Median wall time of repeated evaluations (at least 5, about 50 ms in all).
+fn timed_median<F: Fn() -> Estimate>(f: F) -> (Estimate, f64) {
+    let mut times = Vec::new();
+    let start = Instant::now();
+    let mut e = f();
+    while times.len() < 5 || (start.elapsed().as_secs_f64() < 0.05 && times.len() < 10_000) {
+        let t = Instant::now();
+        e = f();
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    (e, times[times.len() / 2])
+}
+
+/// The CSV text.
+pub fn to_csv(rows: &[Row], budget: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# haff {} — speed against error of the calculator's evaluators", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(s, "# units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads", rayon::current_num_threads());
+    let _ = writeln!(s, "# achieved_rel_error is against quadrature at rel. tol 1e-14; reported_rel_error is the evaluator's own (quadrature estimate / one standard error)");
+    let _ = writeln!(s, "# samplers double their points per bracket until reported <= requested or a {budget} s budget ends; rel_variance_per_sample = N (stderr/value)^2; NA where not applicable");
+    let _ = writeln!(s, "target,evaluator,requested_rel_error,reported_rel_error,achieved_rel_error,samples,seconds,rel_variance_per_sample");
+    for r in rows {
+        let opt = |x: Option<String>| x.unwrap_or_else(|| "NA".into());
+        let _ = writeln!(
+            s,
+            "{},{},{:e},{:.2e},{:.2e},{},{:.3e},{}",
+            r.target,
+            r.evaluator,
+            r.requested,
+            r.reported,
+            r.achieved,
+            opt(r.samples.map(|n| n.to_string())),
+            r.seconds,
+            opt(r.rel_variance_per_sample.map(|v| format!("{v:.3e}")))
+        );
+    }
+    s
+}
+
+/// Run `haff accuracy`.
+pub fn run(a: AccuracyArgs) -> anyhow::Result<()> {
+    let rows = measure(a.budget);
+    let text = to_csv(&rows, a.budget);
+    crate::io::write_atomic(&a.out, text.as_bytes())?;
+    print!("{text}");
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}
