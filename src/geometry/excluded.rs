@@ -223,8 +223,12 @@ impl RrSurface {
                 let first = rng.random::<bool>();
                 let (uj, uo) = if first { (u1, u2) } else { (u2, u1) };
                 // outward in-plane direction: component of ±uⱼ perpendicular to uₒ
+                // (for |uⱼ × uₒ| below 1e-8 the in-plane direction is lost in round-off; the
+                // half-circles of the parallel limit are then any pair of opposite ones)
                 let perp = uj - uo * uj.dot(&uo);
-                let e = if perp.norm() > 1e-300 { perp.normalize() } else { orthonormal_pair(&uo).0 };
+                let e = if perp.norm() > 1e-8 { perp } else { orthonormal_pair(&uo).0 };
+                // re-orthogonalise so that n ⊥ uₒ holds to round-off
+                let e = (e - uo * e.dot(&uo)).normalize();
                 // s₁ = end on family 1 is "+" along u₁; on family 2, p = s₁u₁ − s₂u₂, so the
                 // outward direction at s₂ = end is −sign(end)·e
                 let out = if first { e * end.signum() } else { -e * end.signum() };

@@ -31,9 +31,11 @@ pub fn integrate_unit_square<G: Fn(f64, f64) -> f64>(g: G, tol: f64) -> Estimate
     Estimate::new(outer.integral, outer.error_estimate + inner_err.get() + ROUNDOFF * outer.integral.abs())
 }
 
-/// Relative round-off floor of a double-exponential sum of a few hundred terms (the rule's
-/// own estimate, a difference of levels, cannot see below it).
-const ROUNDOFF: f64 = 64.0 * f64::EPSILON;
+/// Relative round-off floor of the `quadrature` crate's double-exponential rule, which its
+/// own estimate (a difference of levels) cannot see: measured on constant and polynomial
+/// integrands, its result is off by up to 3.3e-14 relative at the finest level (tabulated
+/// weights); nesting two rules doubles that, and 1e-13 keeps a 1.5× margin.
+const ROUNDOFF: f64 = 1e-13;
 
 /// `∫₀¹ g(w) dw` by double-exponential quadrature to absolute error `tol`.
 pub fn integrate_unit_interval<G: Fn(f64) -> f64>(g: G, tol: f64) -> Estimate {
