@@ -1,10 +1,9 @@
 //! `haff` command line: parse → checked options → run → report (hyperfine's flow).
 
-use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = match haff::cli::Cli::try_parse() {
+    let cli = match haff::cli::parse_args() {
         Ok(cli) => cli,
         Err(e) => return haff::cli::report_parse_error(e),
     };

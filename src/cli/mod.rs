@@ -28,6 +28,14 @@ pub enum Command {
     Accuracy(accuracy::AccuracyArgs),
 }
 
+/// Parse the process arguments. Every subcommand accepts negative numbers as values (so
+/// `--alpha -0.1` reaches the range check and gets its one-line message).
+pub fn parse_args() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let cmd = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
+    Cli::from_arg_matches(&cmd.try_get_matches()?)
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
