@@ -109,8 +109,8 @@ fn accuracy_writes_every_evaluator() {
     let text = std::fs::read_to_string(&path).unwrap();
     let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).from_reader(text.as_bytes());
     let rows: Vec<_> = rdr.records().map(|r| r.unwrap()).collect();
-    // 2 targets × 3 requests × 4 evaluators
-    assert_eq!(rows.len(), 24);
+    // 2 targets × 4 requests × 4 evaluators
+    assert_eq!(rows.len(), 2 * haff::cli::accuracy::REQUESTS.len() * 4);
     for r in &rows {
         if &r[1] == "quadrature" {
             // quadrature meets every request, measured against the 1e-14 reference

@@ -78,8 +78,8 @@ pub struct Row {
     pub rel_variance_per_sample: Option<f64>,
 }
 
-/// Requested relative errors.
-pub const REQUESTS: [f64; 3] = [1e-3, 1e-6, 1e-9];
+/// Requested relative errors (1e-4: the sampler target of issue 2).
+pub const REQUESTS: [f64; 4] = [1e-3, 1e-4, 1e-6, 1e-9];
 
 /// Measure every row; `budget` seconds per sampler and request.
 pub fn measure(budget: f64) -> Vec<Row> {
