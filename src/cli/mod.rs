@@ -2,8 +2,10 @@
 //! and a `run` function; physics modules never print, this layer does.
 
 pub mod accuracy;
+pub mod evolve;
 pub mod format;
 pub mod gamma;
+pub mod hcs;
 pub mod tables;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,10 @@ pub enum Command {
     Tables(tables::TablesArgs),
     /// Measure speed against error of the evaluators (tables/speed_vs_error.csv).
     Accuracy(accuracy::AccuracyArgs),
+    /// Predicted homogeneous cooling state: T_R/T_S, θ/T_R, ζ, relaxation rates (or --table).
+    Hcs(hcs::HcsArgs),
+    /// Mean-field evolution of T_S, T_R, θ in time, written as a CSV.
+    Evolve(evolve::EvolveArgs),
 }
 
 /// Run a parsed command line.
@@ -34,6 +40,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Gamma(a) => gamma::run(a),
         Command::Tables(a) => tables::run(a),
         Command::Accuracy(a) => accuracy::run(a),
+        Command::Hcs(a) => hcs::run(a),
+        Command::Evolve(a) => evolve::run(a),
     }
 }
 

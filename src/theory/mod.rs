@@ -10,6 +10,8 @@
 pub mod brackets;
 pub mod cooling;
 pub mod estimate;
+pub mod hcs;
+pub mod partial;
 pub mod reference;
 pub mod sampling;
 

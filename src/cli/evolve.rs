@@ -1,0 +1,161 @@
+//! `haff evolve`: the mean-field evolution of `T_S`, `T_R`, `θ` in time (THEORY.md §8),
+//! written as a CSV with the column names of a DEM run's `timeseries.csv`.
+
+use super::parse;
+use crate::geometry::Rod;
+use crate::theory::Temperatures;
+use crate::theory::hcs::{self, EvolveOptions};
+use crate::theory::partial::NodeSet;
+use crate::units::UNITS_STATEMENT;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// Arguments of `haff evolve`.
+#[derive(Debug, clap::Args)]
+pub struct EvolveArgs {
+    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1.
+    #[arg(long, value_parser = parse::aspect_ratio)]
+    pub xi: f64,
+    /// Rod number fraction β = N_R/N, in [0, 1].
+    #[arg(long, value_parser = parse::unit_interval)]
+    pub beta: f64,
+    /// Restitution coefficient α, in [0, 1].
+    #[arg(long, value_parser = parse::unit_interval)]
+    pub alpha: f64,
+    /// Initial sphere temperature (> 0). Default: the paper's equal energy per degree of
+    /// freedom, T_S = T_R = 3θ/2 with T(0) = 1. Output is in units of T(0).
+    #[arg(long = "t-s0", value_parser = parse::positive)]
+    pub t_s0: Option<f64>,
+    /// Initial rod translational temperature (> 0).
+    #[arg(long = "t-r0", value_parser = parse::positive)]
+    pub t_r0: Option<f64>,
+    /// Initial rod rotational temperature (> 0).
+    #[arg(long = "theta0", value_parser = parse::positive)]
+    pub theta0: Option<f64>,
+    /// Stop when T/T(0) falls to this value, in (0, 1).
+    #[arg(long, value_parser = parse::positive, default_value_t = 0.01)]
+    pub until_temperature: f64,
+    /// Stop at this time at the latest (> 0, units d sqrt(m/T(0))); required at α = 1.
+    #[arg(long, value_parser = parse::positive)]
+    pub until_time: Option<f64>,
+    /// Number density n (> 0, units d^-3); time scales as 1/n, so a DEM run at density n
+    /// is compared at the same n.
+    #[arg(long, value_parser = parse::positive, default_value_t = 1.0)]
+    pub density: f64,
+    /// Local error tolerance per step on each ln T_X (> 0, < 1e-2).
+    #[arg(long, value_parser = parse::positive, default_value_t = 1e-10)]
+    pub tol: f64,
+    /// Output rows per decade of time (>= 1).
+    #[arg(long, value_parser = parse::count, default_value_t = 20)]
+    pub points_per_decade: u64,
+    /// Gauss–Legendre points per direction of the excluded-surface node set (4 to 512).
+    #[arg(long, value_parser = parse::count, default_value_t = crate::theory::partial::DEFAULT_NODES as u64)]
+    pub nodes: u64,
+    /// Output CSV (written atomically).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Column names, as in a DEM run's `timeseries.csv`.
+pub const COLUMNS: [&str; 6] = [
+    "time [d sqrt(m/T0)]",
+    "tau [1]",
+    "T [T0]",
+    "T_S [T0]",
+    "T_R [T0]",
+    "theta [T0]",
+];
+
+/// Run `haff evolve`.
+pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
+    if a.nodes < 4 || a.nodes > 512 {
+        return Err(
+            crate::HaffError::range("--nodes", a.nodes, "must be an integer in [4, 512]").into(),
+        );
+    }
+    let rod = Rod::new(a.xi)?;
+    let paper = hcs::paper_start(a.beta);
+    let start = Temperatures::new(
+        a.t_s0.unwrap_or(paper.t_s),
+        a.t_r0.unwrap_or(paper.t_r),
+        a.theta0.unwrap_or(paper.theta),
+    )
+    .map_err(|_| {
+        crate::HaffError::range(
+            "--t-s0/--t-r0/--theta0",
+            "given",
+            "initial temperatures must be finite and > 0",
+        )
+    })?;
+    let opts = EvolveOptions {
+        density: a.density,
+        until_temperature: a.until_temperature,
+        until_time: a.until_time,
+        tol: a.tol,
+        points_per_decade: a.points_per_decade as usize,
+        ..EvolveOptions::default()
+    };
+    let nodes = NodeSet::new(&rod, a.nodes as usize);
+    let clock = std::time::Instant::now();
+    let ev = hcs::evolve(&nodes, a.beta, a.alpha, start, opts)?;
+    let seconds = clock.elapsed().as_secs_f64();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# haff {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        s,
+        "# xi = {}, beta = {}, alpha = {}, density n = {} d^-3",
+        a.xi, a.beta, a.alpha, a.density
+    );
+    let _ = writeln!(
+        s,
+        "# start (as given, before normalising to T(0) = 1): T_S = {}, T_R = {}, theta = {}{}",
+        start.t_s,
+        start.t_r,
+        start.theta,
+        if a.t_s0.is_none() && a.t_r0.is_none() && a.theta0.is_none() {
+            " (paper: equal energy per degree of freedom)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        s,
+        "# units: {UNITS_STATEMENT}; time in d sqrt(m/T0) at density n (t_DEM = t for a DEM run at the same n); temperatures in T0 = T(0)"
+    );
+    let _ = writeln!(
+        s,
+        "# tau = (1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t with Gamma~_o = {:.15e} d^2 (Eq. 15); T_S is empty without spheres (beta = 1); at beta = 0 T_R, theta are tracer rods",
+        ev.gamma_tilde_o
+    );
+    let _ = writeln!(
+        s,
+        "# method: Dormand-Prince 5(4) in ln T_X, local tolerance {:e}, {} accepted / {} rejected steps, {:.3} s; rates on a {}-point Gauss-Legendre node set; log-spaced output ({} per decade), last row at the stop",
+        a.tol, ev.steps.0, ev.steps.1, seconds, a.nodes, a.points_per_decade
+    );
+    let _ = writeln!(s, "{}", COLUMNS.join(","));
+    for p in &ev.points {
+        let ts = if a.beta == 1.0 {
+            String::new()
+        } else {
+            format!("{:.15e}", p.temps.t_s)
+        };
+        let _ = writeln!(
+            s,
+            "{:.15e},{:.15e},{:.15e},{ts},{:.15e},{:.15e}",
+            p.time, p.tau, p.t, p.temps.t_r, p.temps.theta
+        );
+    }
+    crate::io::write_atomic(&a.out, s.as_bytes())?;
+    eprintln!(
+        "wrote {} ({} rows, {} steps, {:.3} s)",
+        a.out.display(),
+        ev.points.len(),
+        ev.steps.0,
+        seconds
+    );
+    Ok(())
+}

@@ -1,0 +1,228 @@
+//! `haff hcs`: the predicted homogeneous cooling state (temperature ratios, cooling rate,
+//! relaxation rates) of a mixture, or the table `tables/hcs_ratios.csv` over a grid.
+
+use super::{format::sig, format::with_error, parse};
+use crate::HaffError;
+use crate::geometry::Rod;
+use crate::theory::hcs::{self, CoolingState, HcsOptions};
+use crate::theory::partial::NodeSet;
+use crate::units::UNITS_STATEMENT;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// Arguments of `haff hcs`.
+#[derive(Debug, clap::Args)]
+pub struct HcsArgs {
+    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1.
+    #[arg(long, value_parser = parse::aspect_ratio, required_unless_present = "table")]
+    pub xi: Option<f64>,
+    /// Rod number fraction β = N_R/N, in [0, 1].
+    #[arg(long, value_parser = parse::unit_interval, required_unless_present = "table")]
+    pub beta: Option<f64>,
+    /// Restitution coefficient α, in [0, 1].
+    #[arg(long, value_parser = parse::unit_interval, required_unless_present = "table")]
+    pub alpha: Option<f64>,
+    /// Gauss–Legendre points per direction of the excluded-surface node set (>= 4).
+    #[arg(long, value_parser = parse::count, default_value_t = crate::theory::partial::DEFAULT_NODES as u64)]
+    pub nodes: u64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the table of predicted ratios over ξ ∈ {1.1 … 10}, β ∈ {0, 0.25, 0.5, 0.75, 1},
+    /// α ∈ {0.8, 0.9, 0.95, 0.99} to this CSV file (atomically) instead.
+    #[arg(long, conflicts_with_all = ["xi", "beta", "alpha", "json"])]
+    pub table: Option<PathBuf>,
+}
+
+/// The table's grid (issue 5).
+pub const TABLE_XI: [f64; 12] = [1.1, 1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 8.0, 10.0];
+/// Rod fractions of the table.
+pub const TABLE_BETA: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+/// Restitution coefficients of the table.
+pub const TABLE_ALPHA: [f64; 4] = [0.8, 0.9, 0.95, 0.99];
+
+/// Run `haff hcs`.
+pub fn run(a: HcsArgs) -> anyhow::Result<()> {
+    if a.nodes < 4 || a.nodes > 512 {
+        return Err(HaffError::range("--nodes", a.nodes, "must be an integer in [4, 512]").into());
+    }
+    let opts = HcsOptions {
+        nodes: a.nodes as usize,
+        ..HcsOptions::default()
+    };
+    if let Some(path) = &a.table {
+        let text = table(opts)?;
+        crate::io::write_atomic(path, text.as_bytes())?;
+        eprintln!(
+            "wrote {} ({} cooling states)",
+            path.display(),
+            TABLE_XI.len() * TABLE_BETA.len() * TABLE_ALPHA.len()
+        );
+        return Ok(());
+    }
+    let (xi, beta, alpha) = (
+        a.xi.unwrap_or(1.0),
+        a.beta.unwrap_or(0.0),
+        a.alpha.unwrap_or(1.0),
+    );
+    let start = std::time::Instant::now();
+    let st = hcs::cooling_state(xi, beta, alpha, opts)?;
+    let seconds = start.elapsed().as_secs_f64();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json(&st, opts, seconds))?
+        );
+    } else {
+        print_text(&st, opts, seconds);
+    }
+    Ok(())
+}
+
+/// Equipartition value of `T_R/T`, `1/((1−β) + 5β/3)` (THEORY.md §2).
+pub fn t_r_over_t_equipartition(beta: f64) -> f64 {
+    1.0 / ((1.0 - beta) + 5.0 * beta / 3.0)
+}
+
+fn method_statement(opts: HcsOptions) -> String {
+    format!(
+        "partial rates on a tensor Gauss-Legendre node set ({n}x{n} per rod-rod piece, {n} per rod-sphere piece; error = difference to the {c}-point rule), Newton with line search in (ln T_R/T_S, ln theta/T_R) from several starts; Gamma~ and Gamma~_o by nested double-exponential quadrature (rel. tol {t:e})",
+        n = opts.nodes,
+        c = (3 * opts.nodes / 4).max(1),
+        t = opts.gamma_tol
+    )
+}
+
+fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value {
+    serde_json::json!({
+        "xi": st.xi, "beta": st.beta, "alpha": st.alpha,
+        "t_r_over_t_s": st.t_r_over_t_s, "t_r_over_t_s_err": st.t_r_over_t_s_err,
+        "theta_over_t_r": st.theta_over_t_r, "theta_over_t_r_err": st.theta_over_t_r_err,
+        "t_r_over_t": st.t_r_over_t, "t_s_over_t": st.t_s_over_t, "theta_over_t": st.theta_over_t,
+        "t_r_over_t_equipartition": t_r_over_t_equipartition(st.beta),
+        "zeta": st.zeta.value, "zeta_err": st.zeta.error,
+        "gamma_tilde": st.gamma_tilde.value, "gamma_tilde_err": st.gamma_tilde.error,
+        "gamma_tilde_o": st.gamma_tilde_o.value, "gamma_tilde_o_err": st.gamma_tilde_o.error,
+        "gamma_tilde_over_gamma_o": st.gamma_tilde_over_gamma_o,
+        "relaxation_rates": st.relaxation_rates, "relaxation_rates_imag": st.relaxation_rates_imag,
+        "residual": st.residual, "starts": st.starts, "converged_starts": st.converged_starts,
+        "method": method_statement(opts),
+        "seconds": seconds,
+        "units": format!("{UNITS_STATEMENT}; ratios dimensionless; zeta = -dlnT/dt and relaxation_rates (eigenvalues of d(ln T_R/T_S, ln theta/T_R)/dt about the state) in n d^2 sqrt(T/m); gamma_tilde, gamma_tilde_o in d^2; t_r_over_t_s null without spheres (beta = 1)"),
+        "version": env!("CARGO_PKG_VERSION"),
+    })
+}
+
+fn print_text(st: &CoolingState, opts: HcsOptions, seconds: f64) {
+    println!(
+        "haff hcs: ξ = {}, β = {}, α = {} — predicted homogeneous cooling state (THEORY.md §8)",
+        st.xi, st.beta, st.alpha
+    );
+    match (st.t_r_over_t_s, st.t_r_over_t_s_err) {
+        (Some(x), Some(e)) => println!("  T_R/T_S   = {}", with_error(x, e)),
+        _ => println!("  T_R/T_S   = undefined (no spheres at β = 1)"),
+    }
+    println!(
+        "  θ/T_R     = {}   (equipartition 2/3)",
+        with_error(st.theta_over_t_r, st.theta_over_t_r_err)
+    );
+    println!(
+        "  T_R/T     = {}   (equipartition {})",
+        st.t_r_over_t,
+        t_r_over_t_equipartition(st.beta)
+    );
+    if let Some(ts) = st.t_s_over_t {
+        println!("  T_S/T     = {ts}");
+    }
+    println!(
+        "  ζ         = {} n d^2 sqrt(T/m)   (−d ln T/dt)",
+        with_error(st.zeta.value, st.zeta.error)
+    );
+    println!(
+        "  Γ̃         = {} d^2   (Eq. 12 at these ratios)",
+        with_error(st.gamma_tilde.value, st.gamma_tilde.error)
+    );
+    println!(
+        "  Γ̃_o       = {} d^2   (Eq. 15, equipartition)",
+        with_error(st.gamma_tilde_o.value, st.gamma_tilde_o.error)
+    );
+    println!("  Γ̃/Γ̃_o     = {}", st.gamma_tilde_over_gamma_o);
+    let rates: Vec<String> = st
+        .relaxation_rates
+        .iter()
+        .zip(&st.relaxation_rates_imag)
+        .map(|(r, i)| {
+            if *i == 0.0 {
+                format!("{r:.6e}")
+            } else {
+                format!("{r:.6e} {:+.6e}i", i)
+            }
+        })
+        .collect();
+    println!("  relaxation rates = {} n d^2 sqrt(T/m)", rates.join(", "));
+    println!(
+        "  residual {:.1e} (relative to the gross rates), {}/{} starts converged to this state; {:.2} ms",
+        st.residual,
+        st.converged_starts,
+        st.starts,
+        seconds * 1e3
+    );
+    println!("  method: {}", method_statement(opts));
+    println!("  units: {UNITS_STATEMENT}; rates per n d^2 sqrt(T/m)");
+}
+
+/// The CSV text of `tables/hcs_ratios.csv`: `#` header lines (units, method, version),
+/// one row per (ξ, β, α). Missing values (no spheres at β = 1) are empty cells.
+pub fn table(opts: HcsOptions) -> crate::Result<String> {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# haff {} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        s,
+        "# units: {UNITS_STATEMENT}; ratios dimensionless; zeta = -dlnT/dt and relaxation rates in n d^2 sqrt(T/m); Gamma~ in d^2"
+    );
+    let _ = writeln!(s, "# method: {}", method_statement(opts));
+    let _ = writeln!(
+        s,
+        "# t_r_over_t_s and t_s_over_t are empty at beta = 1 (no spheres); *_err are propagated node-set error estimates; relaxation_rate_2 is empty at beta = 1 (one ratio)"
+    );
+    let _ = writeln!(
+        s,
+        "xi,beta,alpha,t_r_over_t_s,t_r_over_t_s_err,theta_over_t_r,theta_over_t_r_err,t_r_over_t,t_r_over_t_equipartition,t_s_over_t,zeta [n d^2 sqrt(T/m)],gamma_tilde [d^2],gamma_tilde_o [d^2],gamma_tilde_over_gamma_o,relaxation_rate_1 [n d^2 sqrt(T/m)],relaxation_rate_2 [n d^2 sqrt(T/m)],residual"
+    );
+    for &xi in &TABLE_XI {
+        let nodes = NodeSet::new(&Rod::new(xi)?, opts.nodes);
+        for &beta in &TABLE_BETA {
+            for &alpha in &TABLE_ALPHA {
+                let st = hcs::cooling_state_on(&nodes, beta, alpha, opts)?;
+                let opt = |v: Option<f64>| v.map(|x| format!("{x:.12e}")).unwrap_or_default();
+                let err = |v: Option<f64>| v.map(|x| format!("{x:.1e}")).unwrap_or_default();
+                let _ = writeln!(
+                    s,
+                    "{xi},{beta},{alpha},{},{},{:.12e},{:.1e},{:.12e},{:.12e},{},{},{},{},{:.12e},{:.6e},{},{:.1e}",
+                    opt(st.t_r_over_t_s),
+                    err(st.t_r_over_t_s_err),
+                    st.theta_over_t_r,
+                    st.theta_over_t_r_err,
+                    st.t_r_over_t,
+                    t_r_over_t_equipartition(beta),
+                    opt(st.t_s_over_t),
+                    sig(st.zeta.value, st.zeta.error),
+                    sig(st.gamma_tilde.value, st.gamma_tilde.error),
+                    sig(st.gamma_tilde_o.value, st.gamma_tilde_o.error),
+                    st.gamma_tilde_over_gamma_o,
+                    st.relaxation_rates[0],
+                    st.relaxation_rates
+                        .get(1)
+                        .map(|r| format!("{r:.6e}"))
+                        .unwrap_or_default(),
+                    st.residual
+                );
+            }
+        }
+    }
+    Ok(s)
+}
