@@ -157,15 +157,21 @@ impl<'a> RatioDynamics<'a> {
         }
     }
 
-    /// Jacobian `∂F/∂z` by central differences (step `h = 1e-5` in the log variables:
-    /// truncation `h² F''' ~ 1e-10`, round-off `ε·gross/h ~ 1e-11`, both relative).
+    /// The unknowns' indices in `z = (ln x, ln y)`: both, or only `ln y` at `β = 1`.
+    fn unknowns(&self) -> &'static [usize] {
+        if self.dim() == 1 { &[1] } else { &[0, 1] }
+    }
+
+    /// Jacobian `∂F_r/∂z_c` over the unknowns (at `β = 1` the single entry is
+    /// `∂F₁/∂ ln y`), by central differences (step `h = 1e-5` in the log variables:
+    /// truncation `h² F‴ ~ 1e-10`, round-off `ε·gross/h ~ 1e-11`, both relative).
     pub fn jacobian(&self, z: [f64; 2]) -> [[f64; 2]; 2] {
         let h = 1e-5;
         let mut j = [[0.0; 2]; 2];
-        for c in 0..self.dim() {
+        for (c, &var) in self.unknowns().iter().enumerate() {
             let (mut zp, mut zm) = (z, z);
-            zp[c] += h;
-            zm[c] -= h;
+            zp[var] += h;
+            zm[var] -= h;
             let (fp, fm) = (self.eval(zp).0, self.eval(zm).0);
             for r in 0..self.dim() {
                 j[r][c] = (fp[r] - fm[r]) / (2.0 * h);
@@ -182,10 +188,11 @@ struct Root {
     residual: f64,
 }
 
-/// Solve `J δ = −F` (dimension 1 or 2); `None` if singular.
+/// Solve `J δ = −F` (dimension 1 or 2) for the change `δ` of `(ln x, ln y)` (at dimension 1
+/// only `ln y` changes); `None` if singular.
 fn newton_step(j: &[[f64; 2]; 2], f: [f64; 2], dim: usize) -> Option<[f64; 2]> {
     if dim == 1 {
-        return (j[0][0] != 0.0).then(|| [-f[0] / j[0][0], 0.0]);
+        return (j[0][0] != 0.0).then(|| [0.0, -f[0] / j[0][0]]);
     }
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
     if det == 0.0 || !det.is_finite() {
@@ -303,6 +310,13 @@ pub fn cooling_state(xi: f64, beta: f64, alpha: f64, opts: HcsOptions) -> Result
     let rod = Rod::new(xi)?;
     check_beta(beta)?;
     check_alpha(alpha)?;
+    if xi == 1.0 {
+        return Err(HaffError::range(
+            "--xi",
+            xi,
+            "must be > 1 for a cooling state: at xi = 1 the rotation decouples and theta/T_R has no steady value",
+        ));
+    }
     let nodes = NodeSet::new(&rod, opts.nodes);
     cooling_state_on(&nodes, beta, alpha, opts)
 }
@@ -317,6 +331,13 @@ pub fn cooling_state_on(
     check_beta(beta)?;
     check_alpha(alpha)?;
     let rod = *nodes.rod();
+    if rod.xi == 1.0 {
+        return Err(HaffError::range(
+            "--xi",
+            rod.xi,
+            "must be > 1 for a cooling state: at xi = 1 the rotation decouples and theta/T_R has no steady value",
+        ));
+    }
     let dyn_ = RatioDynamics::new(nodes, beta, alpha);
     let dim = dyn_.dim();
     let starts = starts(nodes, alpha);

@@ -295,8 +295,11 @@ pub struct NodeSet {
     rs_coarse: Vec<(f64, f64)>,
 }
 
-/// Default points per direction of [`NodeSet`]: 32 reaches 1e-13 relative against
-/// `Method::Quadrature` for `θ/T_R` up to 1e3 (tested), at about 3000 RR nodes.
+/// Default points per direction of [`NodeSet`]: with 32 (about 3000 RR nodes) the rates for
+/// `θ/T_R ≤ 10` are converged to round-off, within 3e-15 of their gross gain and loss terms
+/// of the 128-point rule for `ξ` up to 1e3 (tested at 1e-14). Far outside (`θ/T_R = 1e3`,
+/// where `s² = 0` comes close to `X = 0`) the error rises to ~1e-8 relative, and the
+/// error estimate says so.
 pub const DEFAULT_NODES: usize = 32;
 
 impl NodeSet {
