@@ -706,3 +706,217 @@ fn evolution_reaches_the_cooling_state() {
         );
     }
 }
+
+fn haff(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn hcs_cli_json_and_bad_input() {
+    let o = haff(&[
+        "hcs", "--xi", "2", "--beta", "0.5", "--alpha", "0.9", "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "t_r_over_t_s",
+        "theta_over_t_r",
+        "t_r_over_t",
+        "gamma_tilde",
+        "gamma_tilde_over_gamma_o",
+        "relaxation_rates",
+        "zeta",
+        "units",
+        "version",
+        "method",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    // the CLI prints what the library computes
+    let st = hcs::cooling_state(2.0, 0.5, 0.9, HcsOptions::default()).unwrap();
+    assert_eq!(v["theta_over_t_r"].as_f64().unwrap(), st.theta_over_t_r);
+    assert_eq!(v["relaxation_rates"].as_array().unwrap().len(), 2);
+    // no spheres: T_R/T_S is null, one relaxation rate
+    let o = haff(&[
+        "hcs", "--xi", "3", "--beta", "1", "--alpha", "0.9", "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["t_r_over_t_s"].is_null() && v["relaxation_rates"].as_array().unwrap().len() == 1,
+        "{v}"
+    );
+    // bad input: one line naming the flag, exit status 2, no panic
+    for (args, flag) in [
+        (
+            vec!["hcs", "--xi", "0.5", "--beta", "0.5", "--alpha", "0.9"],
+            "--xi",
+        ),
+        (
+            vec!["hcs", "--xi", "2", "--beta", "1.5", "--alpha", "0.9"],
+            "--beta",
+        ),
+        (
+            vec!["hcs", "--xi", "2", "--beta", "0.5", "--alpha=-0.1"],
+            "--alpha",
+        ),
+        (
+            vec!["hcs", "--xi", "1", "--beta", "0.5", "--alpha", "0.9"],
+            "--xi",
+        ),
+        (
+            vec![
+                "hcs", "--xi", "2", "--beta", "0.5", "--alpha", "0.9", "--nodes", "2",
+            ],
+            "--nodes",
+        ),
+    ] {
+        let o = haff(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(flag) && !err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn evolve_cli_writes_the_dem_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("evolve.csv");
+    let o = haff(&[
+        "evolve",
+        "--xi",
+        "2",
+        "--beta",
+        "1",
+        "--alpha",
+        "0.9",
+        "--until-temperature",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.lines()
+            .take_while(|l| l.starts_with('#'))
+            .any(|l| l.contains("units"))
+    );
+    let mut rows = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    assert_eq!(
+        header,
+        [
+            "time [d sqrt(m/T0)]",
+            "tau [1]",
+            "T [T0]",
+            "T_S [T0]",
+            "T_R [T0]",
+            "theta [T0]"
+        ]
+    );
+    let data: Vec<Vec<&str>> = rows.map(|l| l.split(',').collect()).collect();
+    assert!(data.len() > 20);
+    // T(0) = 1 at equal energy per degree of freedom; no spheres: T_S empty, never 0
+    let first: Vec<f64> = [0, 1, 2, 4, 5]
+        .iter()
+        .map(|&i| data[0][i].parse().unwrap())
+        .collect();
+    assert_eq!(first[..3], [0.0, 0.0, 1.0]);
+    assert!((first[4] / first[3] - 2.0 / 3.0).abs() < 1e-14);
+    assert!(data.iter().all(|r| r[3].is_empty()));
+    let last_t: f64 = data.last().unwrap()[2].parse().unwrap();
+    assert!(last_t <= 0.1 && last_t > 0.05);
+    // bad input
+    for (args, flag) in [
+        (
+            vec![
+                "evolve", "--xi", "2", "--beta", "0.5", "--alpha", "1", "--out",
+            ],
+            "--until-time",
+        ),
+        (
+            vec![
+                "evolve",
+                "--xi",
+                "2",
+                "--beta",
+                "0.5",
+                "--alpha",
+                "0.9",
+                "--until-temperature",
+                "2",
+                "--out",
+            ],
+            "--until-temperature",
+        ),
+        (
+            vec![
+                "evolve", "--xi", "2", "--beta", "0.5", "--alpha", "0.9", "--theta0", "0", "--out",
+            ],
+            "--theta0",
+        ),
+    ] {
+        let mut args = args.clone();
+        args.push(out.to_str().unwrap());
+        let o = haff(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(flag) && err.trim().lines().count() == 1,
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn cooling_state_is_converged_in_the_node_count_and_the_table_is_current() {
+    // 32 against 64 Gauss–Legendre points per direction: the rates are converged to
+    // round-off (node_set_agrees_…), so the roots agree to the solver's precision,
+    // residual/|λ| ≈ 1e-15/0.1 — asserted at 1e-11 relative.
+    for (xi, beta) in [(1.1, 0.5), (2.0, 0.0), (6.0, 1.0), (10.0, 0.75)] {
+        let a = hcs::cooling_state(xi, beta, 0.9, HcsOptions::default()).unwrap();
+        let b = hcs::cooling_state(
+            xi,
+            beta,
+            0.9,
+            HcsOptions {
+                nodes: 64,
+                ..HcsOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            (a.theta_over_t_r / b.theta_over_t_r - 1.0).abs() < 1e-11,
+            "{a:?} {b:?}"
+        );
+        if let (Some(x), Some(y)) = (a.t_r_over_t_s, b.t_r_over_t_s) {
+            assert!((x / y - 1.0).abs() < 1e-11);
+        }
+    }
+    // the committed table is what the solver gives now (13 significant digits printed)
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tables/hcs_ratios.csv"
+    ))
+    .unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 12 * 5 * 4);
+    for r in rows.iter().step_by(17) {
+        let f = |name: &str| r[col(name)].parse::<f64>().unwrap();
+        let st = hcs::cooling_state(f("xi"), f("beta"), f("alpha"), HcsOptions::default()).unwrap();
+        assert!(
+            (f("theta_over_t_r") / st.theta_over_t_r - 1.0).abs() < 1e-11,
+            "{r:?}"
+        );
+        assert_eq!(r[col("t_r_over_t_s")].is_empty(), f("beta") == 1.0);
+    }
+}

@@ -1,0 +1,92 @@
+//! Criterion benchmarks of the cooling-state prediction (issue 5): time per `haff hcs`
+//! solve (node set included, and on a prepared node set), per evaluation of the partial
+//! rates on the node set and by the reference quadrature, and per `evolve` run.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use haff::geometry::Rod;
+use haff::theory::hcs::{self, EvolveOptions, HcsOptions};
+use haff::theory::partial::{self, NodeSet};
+use haff::theory::{Method, Temperatures};
+use std::hint::black_box;
+
+fn solve(c: &mut Criterion) {
+    let mut g = c.benchmark_group("hcs_solve");
+    g.sample_size(20);
+    for (xi, beta) in [(1.1, 0.5), (3.0, 0.5), (3.0, 1.0), (10.0, 0.0)] {
+        let id = format!("xi{xi}_beta{beta}");
+        g.bench_with_input(
+            BenchmarkId::new("full", &id),
+            &(xi, beta),
+            |b, &(xi, beta)| {
+                b.iter(|| {
+                    hcs::cooling_state(black_box(xi), beta, 0.9, HcsOptions::default()).unwrap()
+                })
+            },
+        );
+        let nodes = NodeSet::new(&Rod::new(xi).unwrap(), partial::DEFAULT_NODES);
+        g.bench_with_input(
+            BenchmarkId::new("prepared_nodes", &id),
+            &beta,
+            |b, &beta| {
+                b.iter(|| {
+                    hcs::cooling_state_on(black_box(&nodes), beta, 0.9, HcsOptions::default())
+                        .unwrap()
+                })
+            },
+        );
+    }
+    g.finish();
+}
+
+fn rates(c: &mut Criterion) {
+    let rod = Rod::new(3.0).unwrap();
+    let t = Temperatures {
+        t_s: 1.0,
+        t_r: 0.8,
+        theta: 0.4,
+    };
+    let nodes = NodeSet::new(&rod, partial::DEFAULT_NODES);
+    let mut g = c.benchmark_group("partial_rates_xi3");
+    g.bench_function("node_set_raw", |b| {
+        b.iter(|| nodes.raw_rates(0.5, 0.9, black_box(&t)))
+    });
+    g.bench_function("node_set_with_errors", |b| {
+        b.iter(|| nodes.partial_rates(0.5, 0.9, black_box(&t)).unwrap())
+    });
+    g.sample_size(10);
+    g.bench_function("quadrature_1e-12", |b| {
+        b.iter(|| {
+            partial::partial_rates(
+                &rod,
+                0.5,
+                0.9,
+                black_box(&t),
+                Method::Quadrature { rel_tol: 1e-12 },
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
+}
+
+fn evolve(c: &mut Criterion) {
+    let nodes = NodeSet::new(&Rod::new(3.0).unwrap(), partial::DEFAULT_NODES);
+    let mut g = c.benchmark_group("evolve");
+    g.sample_size(10);
+    g.bench_function("xi3_beta0.5_alpha0.9_to_T0.01", |b| {
+        b.iter(|| {
+            hcs::evolve(
+                &nodes,
+                0.5,
+                0.9,
+                hcs::paper_start(0.5),
+                EvolveOptions::default(),
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, solve, rates, evolve);
+criterion_main!(benches);
