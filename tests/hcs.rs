@@ -920,3 +920,33 @@ fn cooling_state_is_converged_in_the_node_count_and_the_table_is_current() {
         assert_eq!(r[col("t_r_over_t_s")].is_empty(), f("beta") == 1.0);
     }
 }
+
+#[test]
+fn hard_corners_are_found_or_honestly_uncertain() {
+    // Tracer rods (β = 0) of nearly spherical shape at strong or weak dissipation: the
+    // standard starts miss (θ/T_R ~ 1e11, T_R/T_S ~ 1e20); the continuation in ln(ξ − 1)
+    // finds the root, at round-off, attracting.
+    for (xi, alpha) in [(1.0 + 1e-6, 0.0), (1.0 + 1e-4, 0.9999), (1.01, 0.99)] {
+        let st = hcs::cooling_state(xi, 0.0, alpha, HcsOptions::default()).unwrap();
+        assert!(
+            st.residual <= hcs::ACCEPT_RESIDUAL && st.relaxation_rates.iter().all(|r| *r < 0.0),
+            "{st:?}"
+        );
+        assert!(
+            st.theta_over_t_r > 1e3 && st.theta_over_t_r.is_finite(),
+            "{st:?}"
+        );
+    }
+    // α = 1 at ξ = 1 + 1e-6: the rotation couples at O(ε²) = 1e-12, so F depends on θ/T_R
+    // only at that level and the root is fixed to ~round-off/ε² ≈ 1e-2; the solver reports
+    // equipartition with an error bar that says so, rather than failing or claiming digits.
+    let st = hcs::cooling_state(1.0 + 1e-6, 0.5, 1.0, HcsOptions::default()).unwrap();
+    assert!(
+        (st.theta_over_t_r - 2.0 / 3.0).abs() <= st.theta_over_t_r_err,
+        "{st:?}"
+    );
+    assert!(
+        st.theta_over_t_r_err > 1e-6 && st.theta_over_t_r_err < 0.1,
+        "{st:?}"
+    );
+}

@@ -69,6 +69,8 @@ pub struct CoolingState {
     pub starts: usize,
     /// Number of starts that converged (all to this root).
     pub converged_starts: usize,
+    /// Whether the root was found only by continuation in ξ (counted as one more start).
+    pub continuation: bool,
 }
 
 /// Options of the cooling-state solver.
@@ -303,6 +305,61 @@ fn starts(nodes: &NodeSet, alpha: f64) -> Vec<[f64; 2]> {
     v
 }
 
+/// Round-off level of `F` relative to the gross magnitude of the rates: `√N ε` for the
+/// `N ≈ 3000`-node sums is 6e-15; 1e-14 is used for the root's uncertainty.
+const NOISE: f64 = 1e-14;
+
+/// `|J⁻¹| |δF|` component-wise: the sum of the absolute responses to each component of
+/// `δF` separately (an upper bound on the change of `(ln x, ln y)` for `|δF_i| ≤ δF_i`).
+fn response(j: &[[f64; 2]; 2], df: [f64; 2], dim: usize) -> [f64; 2] {
+    let mut out = [0.0; 2];
+    for k in 0..dim {
+        let mut e = [0.0; 2];
+        e[k] = df[k];
+        let d = newton_step(j, e, dim).unwrap_or([f64::INFINITY; 2]);
+        out[0] += d[0].abs();
+        out[1] += d[1].abs();
+    }
+    out
+}
+
+/// Follow the cooling state along `u = ln(ξ − 1)` from `ξ = 1.5` (solved from the standard
+/// starts) to the requested rod, each step starting Newton from the previous root and
+/// halving the step on failure; finally polish on `target`. `None` if the path breaks.
+fn continuation(
+    rod: &Rod,
+    beta: f64,
+    alpha: f64,
+    nodes: usize,
+    target: &RatioDynamics,
+) -> Option<Root> {
+    let u_end = (rod.xi - 1.0).ln();
+    let mut u = 0.5f64.ln();
+    let start_nodes = NodeSet::new(&Rod::new(1.0 + u.exp()).ok()?, nodes);
+    let mut z = starts(&start_nodes, alpha)
+        .iter()
+        .find_map(|&z0| newton(&RatioDynamics::new(&start_nodes, beta, alpha), z0))?
+        .z;
+    let mut step = 0.5f64.copysign(u_end - u);
+    while (u_end - u).abs() > 0.0 {
+        let next = if (u_end - u).abs() <= step.abs() {
+            u_end
+        } else {
+            u + step
+        };
+        let ns = NodeSet::new(&Rod::new(1.0 + next.exp()).ok()?, nodes);
+        match newton(&RatioDynamics::new(&ns, beta, alpha), z) {
+            Some(r) => {
+                (u, z) = (next, r.z);
+                step *= 1.5;
+            }
+            None if step.abs() > 1e-3 => step *= 0.5,
+            None => return None,
+        }
+    }
+    newton(target, z)
+}
+
 /// The homogeneous cooling state for aspect ratio `xi`, rod fraction `beta`, restitution
 /// `alpha` (THEORY.md §8; module doc). Errors if no start converges to a root with a
 /// residual at round-off, or if different starts find different roots.
@@ -341,26 +398,31 @@ pub fn cooling_state_on(
     let dyn_ = RatioDynamics::new(nodes, beta, alpha);
     let dim = dyn_.dim();
     let starts = starts(nodes, alpha);
-    let roots: Vec<Root> = starts.iter().filter_map(|&z0| newton(&dyn_, z0)).collect();
+    let mut roots: Vec<Root> = starts.iter().filter_map(|&z0| newton(&dyn_, z0)).collect();
+    let mut tried = starts.len();
+    if roots.is_empty() {
+        // fallback: follow the root from ξ = 1.5 (where equipartition is a good start) along
+        // ln(ξ − 1) to the requested shape
+        tried += 1;
+        roots.extend(continuation(&rod, beta, alpha, opts.nodes, &dyn_));
+    }
     let Some(first) = roots
         .iter()
         .copied()
         .min_by(|a, b| a.residual.total_cmp(&b.residual))
     else {
         return Err(HaffError::Numerical(format!(
-            "no cooling state found for xi = {}, beta = {beta}, alpha = {alpha}: Newton failed from all {} starts",
-            rod.xi,
-            starts.len()
+            "no cooling state found for xi = {}, beta = {beta}, alpha = {alpha}: Newton failed from all {tried} starts and along the continuation in xi",
+            rod.xi
         )));
     };
+    // the root is fixed only up to the round-off of F: σ_z = |J⁻¹| · NOISE · gross
+    let j = dyn_.jacobian(first.z);
+    let (_, gross) = dyn_.eval(first.z);
+    let sigma = response(&j, [NOISE * gross; 2], dim);
     for r in &roots {
-        let dx = if dim == 2 {
-            (r.z[0] - first.z[0]).abs()
-        } else {
-            0.0
-        };
-        let d = dx.max((r.z[1] - first.z[1]).abs());
-        if d > SAME_ROOT {
+        let close = |i: usize| (r.z[i] - first.z[i]).abs() <= SAME_ROOT + 10.0 * sigma[i];
+        if !(close(1) && (dim == 1 || close(0))) {
             return Err(HaffError::Numerical(format!(
                 "several cooling states found for xi = {}, beta = {beta}, alpha = {alpha}: (T_R/T_S, theta/T_R) = ({}, {}) and ({}, {}); refusing to choose",
                 rod.xi,
@@ -386,15 +448,8 @@ pub fn cooling_state_on(
     } else {
         [l_err[1] + l_err[0], l_err[2] + l_err[1]]
     };
-    let j = dyn_.jacobian(z);
-    // |J⁻¹ δF| bounded by the sum of the responses to each component separately
-    let dz_sep = |k: usize| {
-        let mut e = [0.0; 2];
-        e[k] = f_err[k];
-        newton_step(&j, e, dim).unwrap_or([f64::NAN; 2])
-    };
-    let (a, b) = (dz_sep(0), if dim == 2 { dz_sep(1) } else { [0.0; 2] });
-    let err_ln = [a[0].abs() + b[0].abs(), a[1].abs() + b[1].abs()];
+    let e = response(&j, f_err, dim);
+    let err_ln = [e[0] + sigma[0], e[1] + sigma[1]];
     let zeta_v = -rates.mixture(beta); // T = 1: −d ln T/dt = −Σ weights · rates
     let zeta_e = (1.0 - beta) * rates.t_s.total.error
         + beta * (rates.t_r.total.error + rates.theta.total.error);
@@ -422,8 +477,9 @@ pub fn cooling_state_on(
         relaxation_rates: eig.iter().map(|e| e.0).collect(),
         relaxation_rates_imag: eig.iter().map(|e| e.1).collect(),
         residual: first.residual,
-        starts: starts.len(),
+        starts: tried,
         converged_starts: roots.len(),
+        continuation: tried > starts.len(),
     })
 }
 
