@@ -950,3 +950,30 @@ fn hard_corners_are_found_or_honestly_uncertain() {
         "{st:?}"
     );
 }
+
+#[test]
+fn sampled_rates_are_the_same_for_any_thread_count() {
+    // The sampling evaluator splits its random streams per work item and reduces in item
+    // order (theory::sampling), so the partial rates are bit-identical on 1 and 3 threads.
+    let rod = Rod::new(2.5).unwrap();
+    let t = Temperatures {
+        t_s: 1.3,
+        t_r: 0.7,
+        theta: 0.9,
+    };
+    let run = |threads: usize, sampler: Sampler| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let m = Method::Sampling {
+            sampler,
+            samples: 50_000,
+            seed: 9,
+        };
+        pool.install(|| partial::partial_rates(&rod, 0.4, 0.8, &t, m).unwrap())
+    };
+    for sampler in [Sampler::Importance, Sampler::Lattice] {
+        assert_eq!(run(1, sampler), run(3, sampler));
+    }
+}

@@ -69,14 +69,21 @@ pub fn run(a: HcsArgs) -> anyhow::Result<()> {
     let st = hcs::cooling_state(xi, beta, alpha, opts)?;
     let seconds = start.elapsed().as_secs_f64();
     if a.json {
-        println!(
-            "{}",
+        emit(&format!(
+            "{}\n",
             serde_json::to_string_pretty(&json(&st, opts, seconds))?
-        );
+        ));
     } else {
-        print_text(&st, opts, seconds);
+        emit(&text(&st, opts, seconds));
     }
     Ok(())
+}
+
+/// Write the report to stdout in one piece; a reader that closed the pipe early (`| head`)
+/// is not an error.
+fn emit(s: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().lock().write_all(s.as_bytes());
 }
 
 /// Equipartition value of `T_R/T`, `1/((1−β) + 5β/3)` (THEORY.md §2).
@@ -113,40 +120,51 @@ fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value 
     })
 }
 
-fn print_text(st: &CoolingState, opts: HcsOptions, seconds: f64) {
-    println!(
+fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
         "haff hcs: ξ = {}, β = {}, α = {} — predicted homogeneous cooling state (THEORY.md §8)",
         st.xi, st.beta, st.alpha
     );
     match (st.t_r_over_t_s, st.t_r_over_t_s_err) {
-        (Some(x), Some(e)) => println!("  T_R/T_S   = {}", with_error(x, e)),
-        _ => println!("  T_R/T_S   = undefined (no spheres at β = 1)"),
+        (Some(x), Some(e)) => {
+            let _ = writeln!(out, "  T_R/T_S   = {}", with_error(x, e));
+        }
+        _ => {
+            let _ = writeln!(out, "  T_R/T_S   = undefined (no spheres at β = 1)");
+        }
     }
-    println!(
+    let _ = writeln!(
+        out,
         "  θ/T_R     = {}   (equipartition 2/3)",
         with_error(st.theta_over_t_r, st.theta_over_t_r_err)
     );
-    println!(
+    let _ = writeln!(
+        out,
         "  T_R/T     = {}   (equipartition {})",
         st.t_r_over_t,
         t_r_over_t_equipartition(st.beta)
     );
     if let Some(ts) = st.t_s_over_t {
-        println!("  T_S/T     = {ts}");
+        let _ = writeln!(out, "  T_S/T     = {ts}");
     }
-    println!(
+    let _ = writeln!(
+        out,
         "  ζ         = {} n d^2 sqrt(T/m)   (−d ln T/dt)",
         with_error(st.zeta.value, st.zeta.error)
     );
-    println!(
+    let _ = writeln!(
+        out,
         "  Γ̃         = {} d^2   (Eq. 12 at these ratios)",
         with_error(st.gamma_tilde.value, st.gamma_tilde.error)
     );
-    println!(
+    let _ = writeln!(
+        out,
         "  Γ̃_o       = {} d^2   (Eq. 15, equipartition)",
         with_error(st.gamma_tilde_o.value, st.gamma_tilde_o.error)
     );
-    println!("  Γ̃/Γ̃_o     = {}", st.gamma_tilde_over_gamma_o);
+    let _ = writeln!(out, "  Γ̃/Γ̃_o     = {}", st.gamma_tilde_over_gamma_o);
     let rates: Vec<String> = st
         .relaxation_rates
         .iter()
@@ -159,16 +177,22 @@ fn print_text(st: &CoolingState, opts: HcsOptions, seconds: f64) {
             }
         })
         .collect();
-    println!("  relaxation rates = {} n d^2 sqrt(T/m)", rates.join(", "));
-    println!(
+    let _ = writeln!(
+        out,
+        "  relaxation rates = {} n d^2 sqrt(T/m)",
+        rates.join(", ")
+    );
+    let _ = writeln!(
+        out,
         "  residual {:.1e} (relative to the gross rates), {}/{} starts converged to this state; {:.2} ms",
         st.residual,
         st.converged_starts,
         st.starts,
         seconds * 1e3
     );
-    println!("  method: {}", method_statement(opts));
-    println!("  units: {UNITS_STATEMENT}; rates per n d^2 sqrt(T/m)");
+    let _ = writeln!(out, "  method: {}", method_statement(opts));
+    let _ = writeln!(out, "  units: {UNITS_STATEMENT}; rates per n d^2 sqrt(T/m)");
+    out
 }
 
 /// The CSV text of `tables/hcs_ratios.csv`: `#` header lines (units, method, version),
