@@ -977,3 +977,50 @@ fn sampled_rates_are_the_same_for_any_thread_count() {
         assert_eq!(run(1, sampler), run(3, sampler));
     }
 }
+
+#[test]
+fn rates_at_cli_prints_the_library_rates() {
+    let o = haff(&[
+        "hcs",
+        "--xi",
+        "3",
+        "--beta",
+        "0.5",
+        "--alpha",
+        "0.9",
+        "--rates-at",
+        "1,0.5,2",
+        "--method",
+        "quadrature",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rod = Rod::new(3.0).unwrap();
+    let t = Temperatures {
+        t_s: 1.0,
+        t_r: 0.5,
+        theta: 2.0,
+    };
+    let r = partial::partial_rates(&rod, 0.5, 0.9, &t, Q).unwrap();
+    assert_eq!(v["dtheta_dt"]["rr"].as_f64().unwrap(), r.theta.rr.value);
+    assert_eq!(v["dt_s_dt"]["total"].as_f64().unwrap(), r.t_s.total.value);
+    // a malformed state is a one-line usage error naming the flag
+    let o = haff(&[
+        "hcs",
+        "--xi",
+        "3",
+        "--beta",
+        "0.5",
+        "--alpha",
+        "0.9",
+        "--rates-at",
+        "1,0.5",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        err.contains("--rates-at") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}

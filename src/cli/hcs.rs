@@ -5,7 +5,9 @@ use super::{format::sig, format::with_error, parse};
 use crate::HaffError;
 use crate::geometry::Rod;
 use crate::theory::hcs::{self, CoolingState, HcsOptions};
-use crate::theory::partial::NodeSet;
+use crate::theory::partial::{self, NodeSet, PartialRates, RateContributions};
+use crate::theory::sampling::Sampler;
+use crate::theory::{Method, Temperatures};
 use crate::units::UNITS_STATEMENT;
 use std::fmt::Write;
 use std::path::PathBuf;
@@ -30,8 +32,46 @@ pub struct HcsArgs {
     pub json: bool,
     /// Write the table of predicted ratios over ξ ∈ {1.1 … 10}, β ∈ {0, 0.25, 0.5, 0.75, 1},
     /// α ∈ {0.8, 0.9, 0.95, 0.99} to this CSV file (atomically) instead.
-    #[arg(long, conflicts_with_all = ["xi", "beta", "alpha", "json"])]
+    #[arg(long, conflicts_with_all = ["xi", "beta", "alpha", "json", "rates_at"])]
     pub table: Option<PathBuf>,
+    /// Instead of solving, print the partial rates dT_S/dt, dT_R/dt, dθ/dt (split into
+    /// SS/RS/RR) at the temperatures T_S,T_R,θ (three numbers > 0, comma-separated).
+    #[arg(long, value_name = "T_S,T_R,THETA", value_parser = temperatures)]
+    pub rates_at: Option<Temperatures>,
+    /// Evaluator of the partial rates with --rates-at.
+    #[arg(long, value_enum, default_value_t = RatesMethod::Nodes, requires = "rates_at")]
+    pub method: RatesMethod,
+    /// Points per bracket for --method sampling (>= 1).
+    #[arg(long, value_parser = parse::count, default_value_t = 1 << 20, requires = "rates_at")]
+    pub samples: u64,
+    /// Seed of the random streams (--method sampling).
+    #[arg(long, default_value_t = 1, requires = "rates_at")]
+    pub seed: u64,
+}
+
+/// Evaluator of the partial rates (`--rates-at`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RatesMethod {
+    /// The Gauss–Legendre node set the solver uses.
+    Nodes,
+    /// Nested double-exponential quadrature (the reference), rel. tol 1e-12.
+    Quadrature,
+    /// Importance sampling of the excluded surfaces, with standard errors.
+    Sampling,
+}
+
+/// `T_S,T_R,θ`: three finite numbers > 0.
+fn temperatures(s: &str) -> Result<Temperatures, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| parse::positive(x))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [t_s, t_r, theta] => Ok(Temperatures { t_s, t_r, theta }),
+        _ => Err(format!(
+            "'{s}' is out of range: must be three numbers > 0, T_S,T_R,theta"
+        )),
+    }
 }
 
 /// The table's grid (issue 5).
@@ -65,6 +105,9 @@ pub fn run(a: HcsArgs) -> anyhow::Result<()> {
         a.beta.unwrap_or(0.0),
         a.alpha.unwrap_or(1.0),
     );
+    if let Some(t) = a.rates_at {
+        return rates(xi, beta, alpha, &t, &a, opts);
+    }
     let start = std::time::Instant::now();
     let st = hcs::cooling_state(xi, beta, alpha, opts)?;
     let seconds = start.elapsed().as_secs_f64();
@@ -76,6 +119,98 @@ pub fn run(a: HcsArgs) -> anyhow::Result<()> {
     } else {
         emit(&text(&st, opts, seconds));
     }
+    Ok(())
+}
+
+/// `--rates-at`: the partial rates at one state, with errors, by the chosen evaluator.
+fn rates(
+    xi: f64,
+    beta: f64,
+    alpha: f64,
+    t: &Temperatures,
+    a: &HcsArgs,
+    opts: HcsOptions,
+) -> anyhow::Result<()> {
+    let rod = Rod::new(xi)?;
+    let clock = std::time::Instant::now();
+    let (r, name, kind): (PartialRates, String, &str) = match a.method {
+        RatesMethod::Nodes => (
+            NodeSet::new(&rod, opts.nodes).partial_rates(beta, alpha, t)?,
+            format!(
+                "Gauss-Legendre node set, {} points per direction",
+                opts.nodes
+            ),
+            "rule error estimates",
+        ),
+        RatesMethod::Quadrature => (
+            partial::partial_rates(&rod, beta, alpha, t, Method::Quadrature { rel_tol: 1e-12 })?,
+            "nested double-exponential quadrature, rel. tol 1e-12".into(),
+            "quadrature error estimates",
+        ),
+        RatesMethod::Sampling => {
+            let m = Method::Sampling {
+                sampler: Sampler::Importance,
+                samples: a.samples,
+                seed: a.seed,
+            };
+            (
+                partial::partial_rates(&rod, beta, alpha, t, m)?,
+                format!(
+                    "importance sampling, {} points per bracket, seed {}",
+                    a.samples, a.seed
+                ),
+                "one standard error",
+            )
+        }
+    };
+    let seconds = clock.elapsed().as_secs_f64();
+    let units = "dT_X/dt per n d^2 sqrt(T/m) T, T = (1-beta) T_S + beta (T_R + theta) the mixture temperature";
+    if a.json {
+        let c = |x: &RateContributions| serde_json::json!({"ss": x.ss.value, "ss_err": x.ss.error, "rs": x.rs.value, "rs_err": x.rs.error, "rr": x.rr.value, "rr_err": x.rr.error, "total": x.total.value, "total_err": x.total.error});
+        let v = serde_json::json!({
+            "xi": xi, "beta": beta, "alpha": alpha, "t_s": t.t_s, "t_r": t.t_r, "theta": t.theta,
+            "dt_s_dt": c(&r.t_s), "dt_r_dt": c(&r.t_r), "dtheta_dt": c(&r.theta),
+            "mixture": r.mixture(beta), "log_rates": r.log_rates(beta, t),
+            "method": name, "error_kind": kind, "seconds": seconds,
+            "units": format!("{UNITS_STATEMENT}; {units}; log_rates = d ln T_X/dt per n d^2 sqrt(T/m) for [T_S, T_R, theta]"),
+            "version": env!("CARGO_PKG_VERSION"),
+        });
+        emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
+        return Ok(());
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "haff hcs --rates-at: ξ = {xi}, β = {beta}, α = {alpha}, T_S = {}, T_R = {}, θ = {} (THEORY.md §8)",
+        t.t_s, t.t_r, t.theta
+    );
+    let w = |e: crate::theory::Estimate| with_error(e.value, e.error);
+    for (label, x) in [
+        ("dT_S/dt", &r.t_s),
+        ("dT_R/dt", &r.t_r),
+        ("dθ/dt  ", &r.theta),
+    ] {
+        let _ = writeln!(
+            out,
+            "  {label} = {}   (SS {}, RS {}, RR {})",
+            w(x.total),
+            w(x.ss),
+            w(x.rs),
+            w(x.rr)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  (1−β) dT_S/dt + β dT_R/dt + β dθ/dt = {}   (= −(1−α²) Γ̃)",
+        r.mixture(beta)
+    );
+    let _ = writeln!(
+        out,
+        "  method {name}; errors are {kind}; {:.3} ms",
+        seconds * 1e3
+    );
+    let _ = writeln!(out, "  units: {units}");
+    emit(&out);
     Ok(())
 }
 
