@@ -64,7 +64,7 @@ pub enum RatesMethod {
 fn temperatures(s: &str) -> Result<Temperatures, String> {
     let v: Vec<f64> = s
         .split(',')
-        .map(|x| parse::positive(x))
+        .map(parse::positive)
         .collect::<Result<_, _>>()?;
     match v[..] {
         [t_s, t_r, theta] => Ok(Temperatures { t_s, t_r, theta }),
