@@ -1024,3 +1024,24 @@ fn rates_at_cli_prints_the_library_rates() {
         "{err}"
     );
 }
+
+#[test]
+fn a_stiff_evolution_stops_at_its_budget_and_keeps_its_rows() {
+    // ξ = 1 + 1e-6: the translations relax ~1e10 times faster than θ decays, so the explicit
+    // integrator cannot reach T = 0.01; it stops at --max-steps and returns what it computed.
+    let nodes = NodeSet::new(&Rod::new(1.0 + 1e-6).unwrap(), partial::DEFAULT_NODES);
+    let opts = EvolveOptions {
+        max_steps: 2000,
+        ..EvolveOptions::default()
+    };
+    let ev = hcs::evolve(&nodes, 0.5, 0.9, hcs::paper_start(0.5), opts).unwrap();
+    let why = ev.stopped.as_deref().unwrap();
+    assert!(why.contains("--max-steps"), "{why}");
+    assert_eq!(ev.steps.0, 2000);
+    let last = ev.points.last().unwrap();
+    assert!(last.t > 0.01 && last.time > 0.0 && ev.points.len() > 10);
+    assert!(
+        ev.points.windows(2).all(|w| w[1].time > w[0].time),
+        "rows in time order"
+    );
+}

@@ -51,6 +51,10 @@ pub struct EvolveArgs {
     /// Gauss–Legendre points per direction of the excluded-surface node set (4 to 512).
     #[arg(long, value_parser = parse::count, default_value_t = crate::theory::partial::DEFAULT_NODES as u64)]
     pub nodes: u64,
+    /// Largest number of integrator steps (>= 1); a stiff run (ξ very near 1) stops there,
+    /// writes the rows computed so far and exits with status 1.
+    #[arg(long, value_parser = parse::count, default_value_t = 200_000)]
+    pub max_steps: u64,
     /// Output CSV (written atomically).
     #[arg(long)]
     pub out: PathBuf,
@@ -93,11 +97,34 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         until_time: a.until_time,
         tol: a.tol,
         points_per_decade: a.points_per_decade as usize,
+        max_steps: a.max_steps as usize,
         ..EvolveOptions::default()
     };
     let nodes = NodeSet::new(&rod, a.nodes as usize);
     let clock = std::time::Instant::now();
-    let ev = hcs::evolve(&nodes, a.beta, a.alpha, start, opts)?;
+    // progress on a terminal only: the fraction of ln(T) covered towards the target
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("evolve {bar:40} T = {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let goal = a.until_temperature.ln();
+    let mut last_draw = std::time::Instant::now();
+    let ev = hcs::evolve_with_progress(&nodes, a.beta, a.alpha, start, opts, |p| {
+        if let Some(b) = &bar {
+            if last_draw.elapsed().as_millis() >= 100 {
+                last_draw = std::time::Instant::now();
+                b.set_position((1000.0 * (p.t.ln() / goal).clamp(0.0, 1.0)) as u64);
+                b.set_message(format!("{:.3e} T0, t = {:.3e}", p.t, p.time));
+            }
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
     let seconds = clock.elapsed().as_secs_f64();
     let mut s = String::new();
     let _ = writeln!(
@@ -136,6 +163,9 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         "# method: Dormand-Prince 5(4) in ln T_X, local tolerance {:e}, {} accepted / {} rejected steps, {:.3} s; rates on a {}-point Gauss-Legendre node set; log-spaced output ({} per decade), last row at the stop",
         a.tol, ev.steps.0, ev.steps.1, seconds, a.nodes, a.points_per_decade
     );
+    if let Some(why) = &ev.stopped {
+        let _ = writeln!(s, "# STOPPED EARLY: {why}");
+    }
     let _ = writeln!(s, "{}", COLUMNS.join(","));
     for p in &ev.points {
         let ts = if a.beta == 1.0 {
@@ -157,5 +187,11 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         ev.steps.0,
         seconds
     );
+    if let Some(why) = ev.stopped {
+        anyhow::bail!(
+            "evolve stopped before its target ({why}); the rows computed so far are in {}",
+            a.out.display()
+        );
+    }
     Ok(())
 }

@@ -510,7 +510,7 @@ pub struct EvolveOptions {
     pub tol: f64,
     /// Output rows per decade of time.
     pub points_per_decade: usize,
-    /// Largest number of accepted steps.
+    /// Largest number of accepted steps (about 5 s of work at 25 µs per rate evaluation).
     pub max_steps: usize,
 }
 
@@ -522,7 +522,7 @@ impl Default for EvolveOptions {
             until_time: None,
             tol: 1e-10,
             points_per_decade: 20,
-            max_steps: 1_000_000,
+            max_steps: 200_000,
         }
     }
 }
@@ -536,6 +536,8 @@ pub struct Evolution {
     pub gamma_tilde_o: f64,
     /// Accepted and rejected steps.
     pub steps: (usize, usize),
+    /// Why the run stopped before its target (`None` if it reached it).
+    pub stopped: Option<String>,
 }
 
 /// Dormand–Prince 5(4) coefficients (Hairer, Nørsett & Wanner, Table II.5.2).
@@ -596,13 +598,27 @@ mod dp {
 /// Integrate the mean-field rate equations from `start` (any positive temperatures; the
 /// output is in units of `T(0) = start.mixture(β)`) until `T ≤ until_temperature · T(0)` or
 /// `until_time` (module doc). Errors if `α = 1` without `until_time` (the gas never cools),
-/// or if the step budget runs out.
+/// If the step budget runs out (a stiff case: near `ξ = 1` the ratios relax ~1e10 times
+/// faster than the gas cools), the rows computed so far are returned with
+/// [`Evolution::stopped`] set.
 pub fn evolve(
     nodes: &NodeSet,
     beta: f64,
     alpha: f64,
     start: Temperatures,
     opts: EvolveOptions,
+) -> Result<Evolution> {
+    evolve_with_progress(nodes, beta, alpha, start, opts, |_| {})
+}
+
+/// [`evolve`], calling `on_step` with the state after every accepted step (for progress).
+pub fn evolve_with_progress(
+    nodes: &NodeSet,
+    beta: f64,
+    alpha: f64,
+    start: Temperatures,
+    opts: EvolveOptions,
+    mut on_step: impl FnMut(&EvolutionPoint),
 ) -> Result<Evolution> {
     check_beta(beta)?;
     check_alpha(alpha)?;
@@ -691,12 +707,18 @@ pub fn evolve(
     let mut h = 0.1 * t_first;
     let (mut accepted, mut rejected) = (0usize, 0usize);
     let t_end = opts.until_time.unwrap_or(f64::INFINITY);
+    let mut stopped = None;
     loop {
         if accepted >= opts.max_steps {
-            return Err(HaffError::Numerical(format!(
-                "evolve: step budget of {} steps exhausted at t = {t}",
-                opts.max_steps
-            )));
+            let p = point(t, &z);
+            stopped = Some(format!(
+                "step budget of {} steps (--max-steps) exhausted at t = {t:e}, T = {:e}: the ratios relax much faster than the gas cools (stiff; near xi = 1)",
+                opts.max_steps, p.t
+            ));
+            if points.last().is_none_or(|q| q.time < t) {
+                points.push(p);
+            }
+            break;
         }
         let target = out_time(next_out).min(t_end);
         let lands = h >= target - t;
@@ -739,6 +761,7 @@ pub fn evolve(
             k0 = k[6]; // first same as last
             accepted += 1;
             let p = point(t, &z);
+            on_step(&p);
             let done = p.t <= opts.until_temperature || t >= t_end;
             if lands || done {
                 points.push(p);
@@ -762,6 +785,7 @@ pub fn evolve(
         points,
         gamma_tilde_o: g_o,
         steps: (accepted, rejected),
+        stopped,
     })
 }
 
