@@ -51,7 +51,8 @@ pub struct EvolveArgs {
     /// Gauss–Legendre points per direction of the excluded-surface node set (4 to 512).
     #[arg(long, value_parser = parse::count, default_value_t = crate::theory::partial::DEFAULT_NODES as u64)]
     pub nodes: u64,
-    /// Largest number of integrator steps (>= 1); a stiff run (ξ very near 1) stops there,
+    /// Largest number of integrator steps (>= 1; 200000 take ~40 s); a stiff run (ξ − 1 below
+    /// ~1e-3, where the ratios relax far faster than the gas cools) stops there,
     /// writes the rows computed so far and exits with status 1.
     #[arg(long, value_parser = parse::count, default_value_t = 200_000)]
     pub max_steps: u64,

@@ -510,7 +510,8 @@ pub struct EvolveOptions {
     pub tol: f64,
     /// Output rows per decade of time.
     pub points_per_decade: usize,
-    /// Largest number of accepted steps (about 5 s of work at 25 µs per rate evaluation).
+    /// Largest number of accepted steps (7 rate evaluations of ~25 µs each per step: 200 000
+    /// steps take ~40 s on two shared cores).
     pub max_steps: usize,
 }
 
