@@ -346,7 +346,7 @@ pub fn table(opts: HcsOptions) -> crate::Result<String> {
     let _ = writeln!(s, "# method: {}", method_statement(opts));
     let _ = writeln!(
         s,
-        "# t_r_over_t_s and t_s_over_t are empty at beta = 1 (no spheres); *_err are propagated node-set error estimates; relaxation_rate_2 is empty at beta = 1 (one ratio)"
+        "# t_r_over_t_s and t_s_over_t are empty at beta = 1 (no spheres); *_err: node-set error estimates plus the round-off of the rates (1e-14 of their gross terms), propagated through the inverse Jacobian; relaxation_rate_2 is empty at beta = 1 (one ratio)"
     );
     let _ = writeln!(
         s,
