@@ -1,0 +1,127 @@
+// Shared declarations of every haff DEM kernel (prepended to each kernel file by
+// `src/dem/gpu/mod.rs` with `concat!(include_str!(..))`). The model is the contract of
+// `src/dem/mod.rs`, in f32. Binding numbers and meanings are listed once, here; the CPU
+// twins in `src/dem/gpu/twin.rs` take the same buffers in the same order.
+
+// Pipeline-overridable constant: false for a sphere-only scene (beta = 0). Every rod code
+// path below is behind `if (HAS_RODS)`, which naga folds to a constant before the driver
+// sees the shader, so the sphere-only pipeline carries no rod work.
+override HAS_RODS: bool = true;
+
+// Threads per workgroup of the per-particle and per-cell kernels.
+const WG: u32 = 64u;
+// Threads of the single workgroup of `cell_scan` and of each `sums` workgroup.
+const WG_SCAN: u32 = 256u;
+const WG_SUMS: u32 = 256u;
+// Segments whose |u_a x u_b|^2 is below this are treated as parallel (see `closest_params`).
+const PARALLEL_EPS: f32 = 1e-6;
+
+// Rust twin: `haff::dem::gpu::Params` (96 bytes).
+struct Params {
+    n: u32,               // particles N
+    n_spheres: u32,       // spheres N_S (indices 0..N_S)
+    n_rods: u32,          // rods N_R
+    cells_per_side: u32,  // M (1 = single-cell all-pairs fallback)
+    n_cells: u32,         // M^3
+    damping: u32,         // 0 = contact-mass, 1 = reduced-mass
+    reach: u32,           // neighbour cells visited per direction: 1, or 0 when M = 1
+    _pad0: u32,
+    box_len: f32,         // B [d]
+    inv_box_len: f32,     // 1/B [1/d]
+    inv_cell_len: f32,    // M/B [1/d]
+    dt: f32,              // time step [d sqrt(m/T0)]
+    sphere_radius: f32,   // sigma [d]
+    rod_radius: f32,      // r [d]
+    rod_half_length: f32, // L [d]
+    inv_inertia: f32,     // 1/I [1/(m d^2)]
+    stiffness: f32,       // k [T0/d^2]
+    damping_factor: f32,  // 4/((pi/ln(1/alpha))^2 + 1), so gamma = sqrt(k mu factor)
+    scale: f32,           // velocity factor c of `rescale`
+    inertia: f32,         // I [m d^2]
+    _pad2: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+// Centres, high f32 part in [0, B): [x, y, z, 0].
+@group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;
+// Centres, low part (double-single: x = pos + pos_lo), |pos_lo| <= ulp(pos)/2.
+@group(0) @binding(2) var<storage, read_write> pos_lo: array<vec4<f32>>;
+// Velocities [vx, vy, vz, 0].
+@group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
+// Force [Fx, Fy, Fz, largest overlap of the particle's contacts (0 if none)].
+@group(0) @binding(4) var<storage, read_write> force: array<vec4<f32>>;
+// Rod axes u (rod k = particle N_S + k); a 1-element dummy in a sphere-only scene.
+@group(0) @binding(5) var<storage, read_write> axis: array<vec4<f32>>;
+// Rod angular velocities omega (perpendicular to u); dummy for spheres only.
+@group(0) @binding(6) var<storage, read_write> omega: array<vec4<f32>>;
+// Rod torques; dummy for spheres only.
+@group(0) @binding(7) var<storage, read_write> torque: array<vec4<f32>>;
+// Per particle i: number of partners j > i in contact at the last force evaluation.
+@group(0) @binding(8) var<storage, read_write> contact_count: array<u32>;
+// Per cell: particle count, then (after `cell_scan`) the scatter cursor.
+@group(0) @binding(9) var<storage, read_write> cell_counter: array<atomic<u32>>;
+// Per cell: first slot in `cell_particles`; entry n_cells holds N.
+@group(0) @binding(10) var<storage, read_write> cell_start: array<u32>;
+// Particle indices grouped by cell, ascending within a cell after `cell_sort`.
+@group(0) @binding(11) var<storage, read_write> cell_particles: array<u32>;
+// Cell of each particle.
+@group(0) @binding(12) var<storage, read_write> particle_cell: array<u32>;
+// Per `sums` workgroup: [S mv^2 spheres, S mv^2 rods, S I w^2, max overlap],
+// [Px, Py, Pz, bitcast<f32>(contact count)].
+@group(0) @binding(13) var<storage, read_write> partials: array<vec4<f32>>;
+
+// One particle as the contact law sees it. Spheres have u = w = 0, half_len = 0.
+struct Body {
+    x: vec3<f32>,
+    lo: vec3<f32>,
+    v: vec3<f32>,
+    u: vec3<f32>,
+    w: vec3<f32>,
+    half_len: f32,
+    radius: f32,
+}
+
+fn load_body(i: u32) -> Body {
+    var b: Body;
+    b.x = pos[i].xyz;
+    b.lo = pos_lo[i].xyz;
+    b.v = vel[i].xyz;
+    b.u = vec3<f32>(0.0);
+    b.w = vec3<f32>(0.0);
+    b.half_len = 0.0;
+    b.radius = params.sphere_radius;
+    if (HAS_RODS) {
+        if (i >= params.n_spheres) {
+            let k = i - params.n_spheres;
+            b.u = axis[k].xyz;
+            b.w = omega[k].xyz;
+            b.half_len = params.rod_half_length;
+            b.radius = params.rod_radius;
+        }
+    }
+    return b;
+}
+
+// Cell index of a centre x in [0, B]: c = ix + M (iy + M iz), ix = floor(x M/B) clamped to
+// [0, M-1] (one correctly rounded multiply, so the twin gets the same integer).
+fn cell_of(x: vec3<f32>) -> u32 {
+    let m = params.cells_per_side;
+    let top = f32(m - 1u);
+    let c = clamp(floor(x * params.inv_cell_len), vec3<f32>(0.0), vec3<f32>(top));
+    return u32(c.x) + m * (u32(c.y) + m * u32(c.z));
+}
+
+// Half kick of velocity Verlet: v += F dt/2, omega += tau dt/(2I), then omega -= (omega.u)u.
+fn half_kick(i: u32) {
+    let h = 0.5 * params.dt;
+    vel[i] = vec4<f32>(vel[i].xyz + force[i].xyz * h, 0.0);
+    if (HAS_RODS) {
+        if (i >= params.n_spheres) {
+            let k = i - params.n_spheres;
+            let u = axis[k].xyz;
+            var w = omega[k].xyz + torque[k].xyz * (h * params.inv_inertia);
+            w = w - dot(w, u) * u;
+            omega[k] = vec4<f32>(w, 0.0);
+        }
+    }
+}

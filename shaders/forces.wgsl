@@ -1,0 +1,168 @@
+// Contact forces and torques (model contract of src/dem/mod.rs; THEORY.md §3, §7).
+// One thread per particle gathers over the 27 neighbour cells (or the single cell when
+// M = 1). Each pair is evaluated by both partners with the same function on the same
+// arguments in the same order (lower index first), so the two partners get bitwise
+// opposite forces: no float atomics, momentum conserved to the round-off of the kicks.
+// Twin: `twin::forces`.
+
+// Minimum-image separation b - a of two double-single centres (x = hi + lo), accurate to
+// f32 round-off of the separation itself rather than of the box coordinates:
+// the high parts are subtracted with an error-free two-difference, the box shift of the
+// (exact) high difference is exact by Sterbenz's lemma, the low parts are added last.
+fn min_image(b_hi: vec3<f32>, b_lo: vec3<f32>, a_hi: vec3<f32>, a_lo: vec3<f32>) -> vec3<f32> {
+    let s = b_hi - a_hi;
+    let bb = s - b_hi;
+    let e = (b_hi - (s - bb)) - (a_hi + bb);
+    let shifted = s - params.box_len * round(s * params.inv_box_len);
+    return shifted + (e + (b_lo - a_lo));
+}
+
+// Closest points of the core segments a: s u_a, s in [-L_a, L_a] and b: d0 + t u_b,
+// t in [-L_b, L_b] (d0 = centre of b minus centre of a). Returns (s, t).
+// Unconstrained optimum s = (c_a - beta c_b)/|u_a x u_b|^2 with beta = u_a.u_b,
+// c_a = u_a.d0, c_b = u_b.d0; clamp s, take the optimal t for it and clamp, then the
+// optimal s for that t and clamp (exact for segments). When |u_a x u_b|^2 < PARALLEL_EPS
+// the rods are treated as parallel and s starts at the middle of the overlap of their
+// projections: the distance error this makes is at most L^2 |u_a x u_b|^2 / (2 dist),
+// below 1e-6 d, and the general branch's f32 error in s enters the distance only at
+// second order. Spheres (u = 0, L = 0) give s = t = 0.
+fn closest_params(d0: vec3<f32>, ua: vec3<f32>, la: f32, ub: vec3<f32>, lb: f32) -> vec2<f32> {
+    let beta = dot(ua, ub);
+    let ca = dot(ua, d0);
+    let cb = dot(ub, d0);
+    let cr = cross(ua, ub);
+    let denom = dot(cr, cr);
+    var s = 0.0;
+    if (denom > PARALLEL_EPS) {
+        s = clamp((ca - beta * cb) / denom, -la, la);
+    } else {
+        let lo = max(-la, ca - lb);
+        let hi = min(la, ca + lb);
+        s = clamp(0.5 * (lo + hi), -la, la);
+    }
+    let t = clamp(beta * s - cb, -lb, lb);
+    s = clamp(ca + beta * t, -la, la);
+    return vec2<f32>(s, t);
+}
+
+// Result of one pair (a, b), a the lower index: force on b is f n, on a is -f n; torques
+// f arm_b and -f arm_a. overlap <= 0 means no contact (then f = 0).
+struct PairForce {
+    f: f32,
+    n: vec3<f32>,
+    arm_a: vec3<f32>,
+    arm_b: vec3<f32>,
+    overlap: f32,
+}
+
+// Linear spring–dashpot of the contract: D = p_b - p_a, delta = R_a + R_b - |D|,
+// n = D/|D|, arm = s (u x n), v_n = (v_b - v_a).n + w_b.arm_b - w_a.arm_a,
+// 1/mu = 2 + (|arm_a|^2 + |arm_b|^2)/I (contact-mass) or mu = 1/2 (reduced-mass),
+// gamma = sqrt(k mu damping_factor), f = k delta - gamma v_n. Units: m = d = T0 = 1.
+fn pair_force(a: Body, b: Body) -> PairForce {
+    var out: PairForce;
+    out.f = 0.0;
+    out.n = vec3<f32>(0.0);
+    out.arm_a = vec3<f32>(0.0);
+    out.arm_b = vec3<f32>(0.0);
+    out.overlap = 0.0;
+    let d0 = min_image(b.x, b.lo, a.x, a.lo);
+    var sa = 0.0;
+    var sb = 0.0;
+    if (HAS_RODS) {
+        let st = closest_params(d0, a.u, a.half_len, b.u, b.half_len);
+        sa = st.x;
+        sb = st.y;
+    }
+    let d = d0 + sb * b.u - sa * a.u;
+    let dist2 = dot(d, d);
+    let reach = a.radius + b.radius;
+    if (dist2 >= reach * reach || dist2 == 0.0) {
+        return out;
+    }
+    let dist = sqrt(dist2);
+    let n = d / dist;
+    let overlap = reach - dist;
+    var arm_a = vec3<f32>(0.0);
+    var arm_b = vec3<f32>(0.0);
+    if (HAS_RODS) {
+        arm_a = sa * cross(a.u, n);
+        arm_b = sb * cross(b.u, n);
+    }
+    let vn = dot(b.v - a.v, n) + dot(b.w, arm_b) - dot(a.w, arm_a);
+    var mu = 0.5;
+    if (params.damping == 0u) {
+        mu = 1.0 / (2.0 + (dot(arm_a, arm_a) + dot(arm_b, arm_b)) * params.inv_inertia);
+    }
+    let gamma = sqrt(params.stiffness * mu * params.damping_factor);
+    out.f = params.stiffness * overlap - gamma * vn;
+    out.n = n;
+    out.arm_a = arm_a;
+    out.arm_b = arm_b;
+    out.overlap = overlap;
+    return out;
+}
+
+@compute @workgroup_size(WG)
+fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    let me = load_body(i);
+    let m = params.cells_per_side;
+    let c = particle_cell[i];
+    let cx = i32(c % m);
+    let cy = i32((c / m) % m);
+    let cz = i32(c / (m * m));
+    let mi = i32(m);
+    let r = i32(params.reach);
+    var f_sum = vec3<f32>(0.0);
+    var t_sum = vec3<f32>(0.0);
+    var max_overlap = 0.0;
+    var count = 0u;
+    for (var dz = -r; dz <= r; dz += 1) {
+        let z = u32((cz + dz + mi) % mi);
+        for (var dy = -r; dy <= r; dy += 1) {
+            let y = u32((cy + dy + mi) % mi);
+            for (var dx = -r; dx <= r; dx += 1) {
+                let x = u32((cx + dx + mi) % mi);
+                let cell = x + m * (y + m * z);
+                let end = cell_start[cell + 1u];
+                for (var k = cell_start[cell]; k < end; k += 1u) {
+                    let j = cell_particles[k];
+                    if (j == i) {
+                        continue;
+                    }
+                    let other = load_body(j);
+                    var a = me;
+                    var b = other;
+                    if (j < i) {
+                        a = other;
+                        b = me;
+                    }
+                    let pf = pair_force(a, b);
+                    if (pf.overlap <= 0.0) {
+                        continue;
+                    }
+                    if (j > i) {
+                        f_sum -= pf.f * pf.n;
+                        t_sum -= pf.f * pf.arm_a;
+                        count += 1u;
+                    } else {
+                        f_sum += pf.f * pf.n;
+                        t_sum += pf.f * pf.arm_b;
+                    }
+                    max_overlap = max(max_overlap, pf.overlap);
+                }
+            }
+        }
+    }
+    force[i] = vec4<f32>(f_sum, max_overlap);
+    contact_count[i] = count;
+    if (HAS_RODS) {
+        if (i >= params.n_spheres) {
+            torque[i - params.n_spheres] = vec4<f32>(t_sum, 0.0);
+        }
+    }
+}

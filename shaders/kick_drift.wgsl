@@ -1,0 +1,67 @@
+// Velocity Verlet, first half: half kick (`half_kick` in common.wgsl), then drift
+// x += v dt in double-single (Kahan) arithmetic, wrapped into [0, B), and for rods
+// u <- u rotated about omega by |omega| dt (Rodrigues), renormalised.
+// Twin: `twin::kick_drift`.
+
+// Rodrigues with w = omega dt, th = |w|: u' = u + (sin th/th) (w x u)
+// + ((1 - cos th)/th^2) (w x (w x u)). For th^2 < 1/16 both coefficients come from their
+// Taylor series to th^6 (truncation < 1e-9, below f32 round-off), which avoids the
+// loosely specified precision of GPU sin/cos at the small angles of every step.
+fn rotate_axis(u: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+    let th2 = dot(w, w);
+    var sa = 0.0;
+    var cb = 0.0;
+    if (th2 < 0.0625) {
+        sa = 1.0 - th2 * 0.16666667 * (1.0 - th2 * 0.05 * (1.0 - th2 * 0.023809524));
+        cb = 0.5 * (1.0 - th2 * 0.083333333 * (1.0 - th2 * 0.033333333 * (1.0 - th2 * 0.017857143)));
+    } else {
+        let th = sqrt(th2);
+        sa = sin(th) / th;
+        cb = (1.0 - cos(th)) / th2;
+    }
+    let wxu = cross(w, u);
+    let r = u + sa * wxu + cb * cross(w, wxu);
+    return r * inverseSqrt(dot(r, r));
+}
+
+// One coordinate of the double-single drift: (hi, lo) += step, then wrap into [0, B).
+// The wraps are exact: hi - B for hi in [B, 2B) by Sterbenz's lemma, and the rounding
+// error of hi + B is recovered into lo.
+fn drift_coord(hi: f32, lo: f32, step: f32) -> vec2<f32> {
+    let y = step + lo;
+    var h = hi + y;
+    var l = y - (h - hi);
+    let b = params.box_len;
+    if (h >= b) {
+        h = h - b;
+    } else if (h < 0.0) {
+        let t = h + b;
+        l = l + (h - (t - b));
+        h = t;
+    }
+    return vec2<f32>(h, l);
+}
+
+@compute @workgroup_size(WG)
+fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    half_kick(i);
+    let v = vel[i].xyz;
+    let step = v * params.dt;
+    let hi = pos[i].xyz;
+    let lo = pos_lo[i].xyz;
+    let qx = drift_coord(hi.x, lo.x, step.x);
+    let qy = drift_coord(hi.y, lo.y, step.y);
+    let qz = drift_coord(hi.z, lo.z, step.z);
+    pos[i] = vec4<f32>(qx.x, qy.x, qz.x, 0.0);
+    pos_lo[i] = vec4<f32>(qx.y, qy.y, qz.y, 0.0);
+    if (HAS_RODS) {
+        if (i >= params.n_spheres) {
+            let k = i - params.n_spheres;
+            axis[k] = vec4<f32>(rotate_axis(axis[k].xyz, omega[k].xyz * params.dt), 0.0);
+        }
+    }
+}
