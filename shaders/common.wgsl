@@ -27,8 +27,8 @@ struct Params {
     reach: u32,           // neighbour cells visited per direction: 1, or 0 when M = 1
     _pad0: u32,
     box_len: f32,         // B [d]
-    inv_box_len: f32,     // 1/B [1/d]
-    inv_cell_len: f32,    // M/B [1/d]
+    pos_unit: f32,        // B/2^32: length of one fixed-point position unit [d]
+    inv_pos_unit: f32,    // 2^32/B [1/d]
     dt: f32,              // time step [d sqrt(m/T0)]
     sphere_radius: f32,   // sigma [d]
     rod_radius: f32,      // r [d]
@@ -38,42 +38,45 @@ struct Params {
     damping_factor: f32,  // 4/((pi/ln(1/alpha))^2 + 1), so gamma = sqrt(k mu factor)
     scale: f32,           // velocity factor c of `rescale`
     inertia: f32,         // I [m d^2]
-    _pad2: vec4<f32>,
+    drift_units: f32,     // dt 2^32/B: fixed-point units per unit velocity per step
+    _pad1: f32,
+    _pad2: f32,
+    _pad3: f32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Centres, high f32 part in [0, B): [x, y, z, 0].
-@group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;
-// Centres, low part (double-single: x = pos + pos_lo), |pos_lo| <= ulp(pos)/2.
-@group(0) @binding(2) var<storage, read_write> pos_lo: array<vec4<f32>>;
+// Centres in 32-bit fixed point: x = q B / 2^32, q in [0, 2^32), [qx, qy, qz, 0]. Integer
+// arithmetic makes the drift's wrap and the minimum image exact (wrapping u32 add and
+// subtract) and resolves B/2^32 (1.6e-8 d at B = 67) everywhere in the box, which an f32
+// coordinate (4e-6 d near 67) does not.
+@group(0) @binding(1) var<storage, read_write> pos: array<vec4<u32>>;
 // Velocities [vx, vy, vz, 0].
-@group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> vel: array<vec4<f32>>;
 // Force [Fx, Fy, Fz, largest overlap of the particle's contacts (0 if none)].
-@group(0) @binding(4) var<storage, read_write> force: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> force: array<vec4<f32>>;
 // Rod axes u (rod k = particle N_S + k); a 1-element dummy in a sphere-only scene.
-@group(0) @binding(5) var<storage, read_write> axis: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> axis: array<vec4<f32>>;
 // Rod angular velocities omega (perpendicular to u); dummy for spheres only.
-@group(0) @binding(6) var<storage, read_write> omega: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> omega: array<vec4<f32>>;
 // Rod torques; dummy for spheres only.
-@group(0) @binding(7) var<storage, read_write> torque: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> torque: array<vec4<f32>>;
 // Per particle i: number of partners j > i in contact at the last force evaluation.
-@group(0) @binding(8) var<storage, read_write> contact_count: array<u32>;
+@group(0) @binding(7) var<storage, read_write> contact_count: array<u32>;
 // Per cell: particle count, then (after `cell_scan`) the scatter cursor.
-@group(0) @binding(9) var<storage, read_write> cell_counter: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read_write> cell_counter: array<atomic<u32>>;
 // Per cell: first slot in `cell_particles`; entry n_cells holds N.
-@group(0) @binding(10) var<storage, read_write> cell_start: array<u32>;
+@group(0) @binding(9) var<storage, read_write> cell_start: array<u32>;
 // Particle indices grouped by cell, ascending within a cell after `cell_sort`.
-@group(0) @binding(11) var<storage, read_write> cell_particles: array<u32>;
+@group(0) @binding(10) var<storage, read_write> cell_particles: array<u32>;
 // Cell of each particle.
-@group(0) @binding(12) var<storage, read_write> particle_cell: array<u32>;
+@group(0) @binding(11) var<storage, read_write> particle_cell: array<u32>;
 // Per `sums` workgroup: [S mv^2 spheres, S mv^2 rods, S I w^2, max overlap],
 // [Px, Py, Pz, bitcast<f32>(contact count)].
-@group(0) @binding(13) var<storage, read_write> partials: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read_write> partials: array<vec4<f32>>;
 
 // One particle as the contact law sees it. Spheres have u = w = 0, half_len = 0.
 struct Body {
-    x: vec3<f32>,
-    lo: vec3<f32>,
+    q: vec3<u32>,
     v: vec3<f32>,
     u: vec3<f32>,
     w: vec3<f32>,
@@ -83,8 +86,7 @@ struct Body {
 
 fn load_body(i: u32) -> Body {
     var b: Body;
-    b.x = pos[i].xyz;
-    b.lo = pos_lo[i].xyz;
+    b.q = pos[i].xyz;
     b.v = vel[i].xyz;
     b.u = vec3<f32>(0.0);
     b.w = vec3<f32>(0.0);
@@ -102,13 +104,16 @@ fn load_body(i: u32) -> Body {
     return b;
 }
 
-// Cell index of a centre x in [0, B]: c = ix + M (iy + M iz), ix = floor(x M/B) clamped to
-// [0, M-1] (one correctly rounded multiply, so the twin gets the same integer).
-fn cell_of(x: vec3<f32>) -> u32 {
+// floor(q M / 2^32) for q < 2^32, M < 2^16, in exact 32-bit integer arithmetic
+// (q = qh 2^16 + ql: floor((qh M + floor(ql M / 2^16)) / 2^16)).
+fn cell_coord(q: u32, m: u32) -> u32 {
+    return ((q >> 16u) * m + (((q & 0xffffu) * m) >> 16u)) >> 16u;
+}
+
+// Cell index of a fixed-point centre: c = ix + M (iy + M iz), ix = floor(qx M / 2^32).
+fn cell_of(q: vec3<u32>) -> u32 {
     let m = params.cells_per_side;
-    let top = f32(m - 1u);
-    let c = clamp(floor(x * params.inv_cell_len), vec3<f32>(0.0), vec3<f32>(top));
-    return u32(c.x) + m * (u32(c.y) + m * u32(c.z));
+    return cell_coord(q.x, m) + m * (cell_coord(q.y, m) + m * cell_coord(q.z, m));
 }
 
 // Half kick of velocity Verlet: v += F dt/2, omega += tau dt/(2I), then omega -= (omega.u)u.

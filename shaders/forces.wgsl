@@ -5,16 +5,18 @@
 // opposite forces: no float atomics, momentum conserved to the round-off of the kicks.
 // Twin: `twin::forces`.
 
-// Minimum-image separation b - a of two double-single centres (x = hi + lo), accurate to
-// f32 round-off of the separation itself rather than of the box coordinates:
-// the high parts are subtracted with an error-free two-difference, the box shift of the
-// (exact) high difference is exact by Sterbenz's lemma, the low parts are added last.
-fn min_image(b_hi: vec3<f32>, b_lo: vec3<f32>, a_hi: vec3<f32>, a_lo: vec3<f32>) -> vec3<f32> {
-    let s = b_hi - a_hi;
-    let bb = s - b_hi;
-    let e = (b_hi - (s - bb)) - (a_hi + bb);
-    let shifted = s - params.box_len * round(s * params.inv_box_len);
-    return shifted + (e + (b_lo - a_lo));
+// Minimum-image separation b - a of two fixed-point centres: the wrapping u32 difference
+// read as i32 is the minimum image exactly; one rounding in the i32 -> f32 conversion and
+// one in the scaling, so |error| <= 2 eps |b - a|.
+fn min_image(qb: vec3<u32>, qa: vec3<u32>) -> vec3<f32> {
+    return vec3<f32>(bitcast<vec3<i32>>(qb - qa)) * params.pos_unit;
+}
+
+// Squared distance between s u_a and the point of segment b closest to it (t clamped).
+fn seg_dist2(d0: vec3<f32>, ua: vec3<f32>, ub: vec3<f32>, lb: f32, beta: f32, cb: f32, s: f32) -> f32 {
+    let t = clamp(beta * s - cb, -lb, lb);
+    let d = d0 + t * ub - s * ua;
+    return dot(d, d);
 }
 
 // Closest points of the core segments a: s u_a, s in [-L_a, L_a] and b: d0 + t u_b,
@@ -22,10 +24,12 @@ fn min_image(b_hi: vec3<f32>, b_lo: vec3<f32>, a_hi: vec3<f32>, a_lo: vec3<f32>)
 // Unconstrained optimum s = (c_a - beta c_b)/|u_a x u_b|^2 with beta = u_a.u_b,
 // c_a = u_a.d0, c_b = u_b.d0; clamp s, take the optimal t for it and clamp, then the
 // optimal s for that t and clamp (exact for segments). When |u_a x u_b|^2 < PARALLEL_EPS
-// the rods are treated as parallel and s starts at the middle of the overlap of their
-// projections: the distance error this makes is at most L^2 |u_a x u_b|^2 / (2 dist),
-// below 1e-6 d, and the general branch's f32 error in s enters the distance only at
-// second order. Spheres (u = 0, L = 0) give s = t = 0.
+// the optimum is ill-conditioned in f32 and the rods are treated as parallel: s starts at
+// whichever end of the overlap of their projections is closer (a slightly tilted pair
+// touches there), or at its middle when the two ends are equally close to round-off
+// (truly parallel). Either way the distance is within L^2 |u_a x u_b|^2 / (2 dist)
+// < 1e-6 d of the exact one; the general branch's f32 error in s enters the distance
+// only at second order. Spheres (u = 0, L = 0) give s = t = 0.
 fn closest_params(d0: vec3<f32>, ua: vec3<f32>, la: f32, ub: vec3<f32>, lb: f32) -> vec2<f32> {
     let beta = dot(ua, ub);
     let ca = dot(ua, d0);
@@ -39,6 +43,16 @@ fn closest_params(d0: vec3<f32>, ua: vec3<f32>, la: f32, ub: vec3<f32>, lb: f32)
         let lo = max(-la, ca - lb);
         let hi = min(la, ca + lb);
         s = clamp(0.5 * (lo + hi), -la, la);
+        if (lo < hi) {
+            let e_lo = seg_dist2(d0, ua, ub, lb, beta, cb, lo);
+            let e_hi = seg_dist2(d0, ua, ub, lb, beta, cb, hi);
+            let tol = 1e-6 * (e_lo + e_hi);
+            if (e_lo + tol < e_hi) {
+                s = lo;
+            } else if (e_hi + tol < e_lo) {
+                s = hi;
+            }
+        }
     }
     let t = clamp(beta * s - cb, -lb, lb);
     s = clamp(ca + beta * t, -la, la);
@@ -66,7 +80,7 @@ fn pair_force(a: Body, b: Body) -> PairForce {
     out.arm_a = vec3<f32>(0.0);
     out.arm_b = vec3<f32>(0.0);
     out.overlap = 0.0;
-    let d0 = min_image(b.x, b.lo, a.x, a.lo);
+    let d0 = min_image(b.q, a.q);
     var sa = 0.0;
     var sb = 0.0;
     if (HAS_RODS) {

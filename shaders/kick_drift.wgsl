@@ -1,5 +1,6 @@
 // Velocity Verlet, first half: half kick (`half_kick` in common.wgsl), then drift
-// x += v dt in double-single (Kahan) arithmetic, wrapped into [0, B), and for rods
+// x += v dt in fixed point (the step rounded to the nearest unit B/2^32; the wrapping u32
+// add is the periodic wrap), and for rods
 // u <- u rotated about omega by |omega| dt (Rodrigues), renormalised.
 // Twin: `twin::kick_drift`.
 
@@ -24,24 +25,6 @@ fn rotate_axis(u: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
     return r * inverseSqrt(dot(r, r));
 }
 
-// One coordinate of the double-single drift: (hi, lo) += step, then wrap into [0, B).
-// The wraps are exact: hi - B for hi in [B, 2B) by Sterbenz's lemma, and the rounding
-// error of hi + B is recovered into lo.
-fn drift_coord(hi: f32, lo: f32, step: f32) -> vec2<f32> {
-    let y = step + lo;
-    var h = hi + y;
-    var l = y - (h - hi);
-    let b = params.box_len;
-    if (h >= b) {
-        h = h - b;
-    } else if (h < 0.0) {
-        let t = h + b;
-        l = l + (h - (t - b));
-        h = t;
-    }
-    return vec2<f32>(h, l);
-}
-
 @compute @workgroup_size(WG)
 fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
@@ -49,15 +32,9 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     half_kick(i);
-    let v = vel[i].xyz;
-    let step = v * params.dt;
-    let hi = pos[i].xyz;
-    let lo = pos_lo[i].xyz;
-    let qx = drift_coord(hi.x, lo.x, step.x);
-    let qy = drift_coord(hi.y, lo.y, step.y);
-    let qz = drift_coord(hi.z, lo.z, step.z);
-    pos[i] = vec4<f32>(qx.x, qy.x, qz.x, 0.0);
-    pos_lo[i] = vec4<f32>(qx.y, qy.y, qz.y, 0.0);
+    // |v dt| < B/2, so the step fits an i32.
+    let step = vec3<i32>(round(vel[i].xyz * params.drift_units));
+    pos[i] = vec4<u32>(pos[i].xyz + bitcast<vec3<u32>>(step), 0u);
     if (HAS_RODS) {
         if (i >= params.n_spheres) {
             let k = i - params.n_spheres;

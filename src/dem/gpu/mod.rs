@@ -9,10 +9,10 @@
 //! [`GpuSystem::upload`] evaluate them, so a step starts with a valid half kick.
 //!
 //! # Precision
-//! Everything is f32 except the centres, which are double-single (`pos + pos_lo`,
-//! [`FlatState`]): in a box of side B ≈ 70 an f32 coordinate resolves only 4·10⁻⁶ d, which
-//! is 5 % of a typical drift `v Δt` and would make the overlaps noisy; with the low part the
-//! separations are resolved to f32 round-off of the separation itself.
+//! Everything is f32 except the centres, which are 32-bit fixed point ([`FlatState`]):
+//! in a box of side B ≈ 70 an f32 coordinate resolves only 4·10⁻⁶ d, which is 5 % of a
+//! typical drift `v Δt` and would make the overlaps noisy; fixed point resolves B/2³² and
+//! separations come out with f32 round-off of the separation itself.
 //!
 //! # Cell list
 //! `M = ⌊B / (c_max (1 + 10⁻⁶))⌋` cells per side, `c_max` the largest centre distance at
@@ -104,10 +104,10 @@ pub struct Params {
     pub _pad0: u32,
     /// Box side `B` (d).
     pub box_len: f32,
-    /// `1/B` (1/d).
-    pub inv_box_len: f32,
-    /// `M/B` (1/d).
-    pub inv_cell_len: f32,
+    /// `B/2³²`: length of one fixed-point position unit (d).
+    pub pos_unit: f32,
+    /// `2³²/B` (1/d).
+    pub inv_pos_unit: f32,
     /// Time step `Δt` (d √(m/T₀)).
     pub dt: f32,
     /// Sphere radius `σ` (d).
@@ -126,8 +126,10 @@ pub struct Params {
     pub scale: f32,
     /// Rod inertia `I` (m d²).
     pub inertia: f32,
-    /// Padding to 96 bytes (WGSL `_pad2: vec4<f32>`).
-    pub _pad2: [f32; 4],
+    /// `Δt 2³²/B`: fixed-point units moved per unit velocity in one step.
+    pub drift_units: f32,
+    /// Padding to 96 bytes.
+    pub _pad1: [f32; 3],
 }
 
 /// Largest centre distance at which two particles of the scene can touch (units of `d`):
@@ -217,8 +219,8 @@ impl Params {
             reach,
             _pad0: 0,
             box_len: b as f32,
-            inv_box_len: (1.0 / b) as f32,
-            inv_cell_len: (m as f64 / b) as f32,
+            pos_unit: (b / POS_SCALE) as f32,
+            inv_pos_unit: (POS_SCALE / b) as f32,
             dt: model.dt as f32,
             sphere_radius: model.sphere_radius as f32,
             rod_radius: model.rod_radius as f32,
@@ -228,22 +230,28 @@ impl Params {
             damping_factor: damping_factor(model.alpha) as f32,
             scale: 1.0,
             inertia: inertia as f32,
-            _pad2: [0.0; 4],
+            drift_units: (model.dt * POS_SCALE / b) as f32,
+            _pad1: [0.0; 3],
         })
     }
 }
 
-/// The particle state as the GPU holds it (layout of [`crate::dem`]): `vec4<f32>` per
-/// particle, `pos[i] = [x, y, z, 0]` with the double-single low part `pos_lo[i]`
-/// (`x = pos + pos_lo`), `vel[i]`, and for rods (index `i − N_S`) `axis[k]`, `omega[k]`.
+/// Fixed-point scale of the centres: `x = q B / 2³²` (see `shaders/common.wgsl`).
+pub const POS_SCALE: f64 = 4_294_967_296.0;
+
+/// The particle state as the GPU holds it: `vec4` per particle, centres in 32-bit fixed
+/// point `pos[i] = [qx, qy, qz, 0]` with `x = q B/2³²` (resolution `B/2³²`, 1.6·10⁻⁸ d at
+/// B = 67; exact periodic wrap and minimum image), `vel[i] = [vx, vy, vz, 0]` in f32, and
+/// for rods (index `i − N_S`) `axis[k]`, `omega[k]` in f32. This replaces the f32 centres
+/// sketched in [`crate::dem`]: f32 centres resolve only 4·10⁻⁶ d near B = 67, 5 % of a
+/// typical drift `v Δt`, and compensated (double-single) sums are not safe on GPUs, whose
+/// compilers may simplify `(a + b) − a` to `b` (Mesa does).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlatState {
     /// Spheres `N_S`.
     pub n_spheres: usize,
-    /// High parts of the centres, in `[0, B)`.
-    pub pos: Vec<[f32; 4]>,
-    /// Low parts of the centres.
-    pub pos_lo: Vec<[f32; 4]>,
+    /// Fixed-point centres.
+    pub pos: Vec<[u32; 4]>,
     /// Velocities.
     pub vel: Vec<[f32; 4]>,
     /// Rod axes.
@@ -256,46 +264,53 @@ fn v4(a: &[f64; 3]) -> [f32; 4] {
     [a[0] as f32, a[1] as f32, a[2] as f32, 0.0]
 }
 
+/// Fixed-point coordinate of `x` in a box of side `b`: `round(x 2³²/B) mod 2³²`.
+pub fn to_fixed(x: f64, b: f64) -> u32 {
+    let q = (x.rem_euclid(b) / b * POS_SCALE).round();
+    (q as u64 % (1u64 << 32)) as u32
+}
+
+/// Coordinate in `[0, B)` of a fixed-point value (exact in f64).
+pub fn from_fixed(q: u32, b: f64) -> f64 {
+    q as f64 / POS_SCALE * b
+}
+
 impl FlatState {
-    /// Converts an f64 state, splitting each centre into `hi = x as f32`,
-    /// `lo = (x − hi) as f32`.
-    pub fn from_state(state: &State) -> Self {
-        let mut pos = Vec::with_capacity(state.len());
-        let mut pos_lo = Vec::with_capacity(state.len());
-        for p in &state.pos {
-            let hi = v4(p);
-            pos.push(hi);
-            pos_lo.push([
-                (p[0] - hi[0] as f64) as f32,
-                (p[1] - hi[1] as f64) as f32,
-                (p[2] - hi[2] as f64) as f32,
-                0.0,
-            ]);
-        }
+    /// Converts an f64 state in a box of side `box_len`.
+    pub fn from_state(state: &State, box_len: f64) -> Self {
         FlatState {
             n_spheres: state.n_spheres,
-            pos,
-            pos_lo,
+            pos: state
+                .pos
+                .iter()
+                .map(|p| {
+                    [
+                        to_fixed(p[0], box_len),
+                        to_fixed(p[1], box_len),
+                        to_fixed(p[2], box_len),
+                        0,
+                    ]
+                })
+                .collect(),
             vel: state.vel.iter().map(v4).collect(),
             axis: state.axis.iter().map(v4).collect(),
             omega: state.omega.iter().map(v4).collect(),
         }
     }
 
-    /// Converts back to f64 (`x = hi + lo` in f64).
-    pub fn to_state(&self) -> State {
+    /// Converts back to f64.
+    pub fn to_state(&self, box_len: f64) -> State {
         let f = |a: &[f32; 4]| [a[0] as f64, a[1] as f64, a[2] as f64];
         State {
             n_spheres: self.n_spheres,
             pos: self
                 .pos
                 .iter()
-                .zip(&self.pos_lo)
-                .map(|(h, l)| {
+                .map(|q| {
                     [
-                        h[0] as f64 + l[0] as f64,
-                        h[1] as f64 + l[1] as f64,
-                        h[2] as f64 + l[2] as f64,
+                        from_fixed(q[0], box_len),
+                        from_fixed(q[1], box_len),
+                        from_fixed(q[2], box_len),
                     ]
                 })
                 .collect(),
@@ -306,35 +321,33 @@ impl FlatState {
     }
 }
 
-/// Host copies of every storage buffer, in binding order (bindings 1–13 of
+/// Host copies of every storage buffer, in binding order (bindings 1–12 of
 /// `shaders/common.wgsl`). The twins operate on these.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Buffers {
-    /// 1: centres, high part.
-    pub pos: Vec<[f32; 4]>,
-    /// 2: centres, low part.
-    pub pos_lo: Vec<[f32; 4]>,
-    /// 3: velocities.
+    /// 1: fixed-point centres.
+    pub pos: Vec<[u32; 4]>,
+    /// 2: velocities.
     pub vel: Vec<[f32; 4]>,
-    /// 4: forces, `w` = largest overlap of the particle.
+    /// 3: forces, `w` = largest overlap of the particle.
     pub force: Vec<[f32; 4]>,
-    /// 5: rod axes (1 dummy element without rods).
+    /// 4: rod axes (1 dummy element without rods).
     pub axis: Vec<[f32; 4]>,
-    /// 6: rod angular velocities.
+    /// 5: rod angular velocities.
     pub omega: Vec<[f32; 4]>,
-    /// 7: rod torques.
+    /// 6: rod torques.
     pub torque: Vec<[f32; 4]>,
-    /// 8: contacts with higher-index partners.
+    /// 7: contacts with higher-index partners.
     pub contact_count: Vec<u32>,
-    /// 9: per-cell counts / scatter cursors.
+    /// 8: per-cell counts / scatter cursors.
     pub cell_counter: Vec<u32>,
-    /// 10: cell starts (`n_cells + 1`).
+    /// 9: cell starts (`n_cells + 1`).
     pub cell_start: Vec<u32>,
-    /// 11: particle indices by cell.
+    /// 10: particle indices by cell.
     pub cell_particles: Vec<u32>,
-    /// 12: cell of each particle.
+    /// 11: cell of each particle.
     pub particle_cell: Vec<u32>,
-    /// 13: `sums` workgroup partials (2 per workgroup).
+    /// 12: `sums` workgroup partials (2 per workgroup).
     pub partials: Vec<[f32; 4]>,
 }
 
@@ -352,7 +365,6 @@ impl Buffers {
         };
         Buffers {
             pos: flat.pos.clone(),
-            pos_lo: flat.pos_lo.clone(),
             vel: flat.vel.clone(),
             force: vec![[0.0; 4]; n],
             axis: pad(&flat.axis),
@@ -511,19 +523,18 @@ struct GpuBuffers {
 /// Index of each storage buffer in [`GpuBuffers::storage`] (binding − 1).
 mod slot {
     pub const POS: usize = 0;
-    pub const POS_LO: usize = 1;
-    pub const VEL: usize = 2;
-    pub const FORCE: usize = 3;
-    pub const AXIS: usize = 4;
-    pub const OMEGA: usize = 5;
-    pub const TORQUE: usize = 6;
-    pub const CONTACT_COUNT: usize = 7;
-    pub const CELL_COUNT: usize = 8;
-    pub const CELL_START: usize = 9;
-    pub const CELL_PARTICLES: usize = 10;
-    pub const PARTICLE_CELL: usize = 11;
-    pub const PARTIALS: usize = 12;
-    pub const COUNT: usize = 13;
+    pub const VEL: usize = 1;
+    pub const FORCE: usize = 2;
+    pub const AXIS: usize = 3;
+    pub const OMEGA: usize = 4;
+    pub const TORQUE: usize = 5;
+    pub const CONTACT_COUNT: usize = 6;
+    pub const CELL_COUNT: usize = 7;
+    pub const CELL_START: usize = 8;
+    pub const CELL_PARTICLES: usize = 9;
+    pub const PARTICLE_CELL: usize = 10;
+    pub const PARTIALS: usize = 11;
+    pub const COUNT: usize = 12;
 }
 
 /// Steps per command buffer in [`GpuSystem::step`] (bounds the encoder's size).
@@ -540,6 +551,7 @@ pub struct GpuSystem {
     bind_group: wgpu::BindGroup,
     buffers: GpuBuffers,
     n_spheres: usize,
+    box_len: f64,
 }
 
 impl GpuSystem {
@@ -665,7 +677,7 @@ impl GpuSystem {
             pipelines.push((kernel, p));
         }
 
-        let flat = FlatState::from_state(state);
+        let flat = FlatState::from_state(state, model.box_len);
         let host = Buffers::new(&params, &flat);
         let buffers = create_buffers(&device, &params, &host);
         let entries: Vec<wgpu::BindGroupEntry> = std::iter::once(wgpu::BindGroupEntry {
@@ -698,6 +710,7 @@ impl GpuSystem {
             bind_group,
             buffers,
             n_spheres: state.n_spheres,
+            box_len: model.box_len,
         };
         sys.refresh_forces();
         Ok(sys)
@@ -772,12 +785,11 @@ impl GpuSystem {
         FlatState {
             n_spheres: self.n_spheres,
             pos: self.read(slot::POS),
-            pos_lo: self.read(slot::POS_LO),
             vel: self.read(slot::VEL),
             axis,
             omega,
         }
-        .to_state()
+        .to_state(self.box_len)
     }
 
     /// Replaces the state (same `N_S` and `N_R` as at construction; panics otherwise, a
@@ -788,13 +800,16 @@ impl GpuSystem {
                 && state.n_rods() as u32 == self.params.n_rods,
             "GpuSystem::upload: particle counts differ from the system's"
         );
-        let flat = FlatState::from_state(state);
+        let flat = FlatState::from_state(state, self.box_len);
         let w = |s: usize, d: &[[f32; 4]]| {
             self.queue
                 .write_buffer(&self.buffers.storage[s], 0, bytemuck::cast_slice(d))
         };
-        w(slot::POS, &flat.pos);
-        w(slot::POS_LO, &flat.pos_lo);
+        self.queue.write_buffer(
+            &self.buffers.storage[slot::POS],
+            0,
+            bytemuck::cast_slice(&flat.pos),
+        );
         w(slot::VEL, &flat.vel);
         if !flat.axis.is_empty() {
             w(slot::AXIS, &flat.axis);
@@ -847,7 +862,6 @@ impl GpuSystem {
     pub fn buffers(&mut self) -> Buffers {
         Buffers {
             pos: self.read(slot::POS),
-            pos_lo: self.read(slot::POS_LO),
             vel: self.read(slot::VEL),
             force: self.read(slot::FORCE),
             axis: self.read(slot::AXIS),
@@ -867,7 +881,6 @@ impl GpuSystem {
     pub fn set_buffers(&mut self, b: &Buffers) {
         let parts: [&[u8]; slot::COUNT] = [
             bytemuck::cast_slice(&b.pos),
-            bytemuck::cast_slice(&b.pos_lo),
             bytemuck::cast_slice(&b.vel),
             bytemuck::cast_slice(&b.force),
             bytemuck::cast_slice(&b.axis),
@@ -996,7 +1009,6 @@ fn create_buffers(device: &wgpu::Device, params: &Params, host: &Buffers) -> Gpu
     };
     let storage = vec![
         init("pos", bytemuck::cast_slice(&host.pos)),
-        init("pos_lo", bytemuck::cast_slice(&host.pos_lo)),
         init("vel", bytemuck::cast_slice(&host.vel)),
         init("force", bytemuck::cast_slice(&host.force)),
         init("axis", bytemuck::cast_slice(&host.axis)),

@@ -39,10 +39,8 @@ fn v4(a: V3, w: f32) -> [f32; 4] {
 /// `u = w = 0`, `half_len = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Body {
-    /// Centre, high part (d).
-    pub x: V3,
-    /// Centre, low part (d).
-    pub lo: V3,
+    /// Fixed-point centre (`x = q B/2³²`).
+    pub q: [u32; 3],
     /// Velocity.
     pub v: V3,
     /// Axis (rods).
@@ -59,16 +57,14 @@ pub struct Body {
 pub fn load_body(
     p: &Params,
     i: u32,
-    pos: &[[f32; 4]],
-    pos_lo: &[[f32; 4]],
+    pos: &[[u32; 4]],
     vel: &[[f32; 4]],
     axis: &[[f32; 4]],
     omega: &[[f32; 4]],
 ) -> Body {
     let iu = i as usize;
     let mut b = Body {
-        x: xyz(pos[iu]),
-        lo: xyz(pos_lo[iu]),
+        q: [pos[iu][0], pos[iu][1], pos[iu][2]],
         v: xyz(vel[iu]),
         u: [0.0; 3],
         w: [0.0; 3],
@@ -85,12 +81,15 @@ pub fn load_body(
     b
 }
 
-/// Twin of WGSL `cell_of`: `c = ix + M (iy + M iz)`, `ix = clamp(⌊x M/B⌋, 0, M − 1)`.
-pub fn cell_of(p: &Params, x: V3) -> u32 {
+/// Twin of WGSL `cell_coord`: `⌊q M / 2³²⌋` in 32-bit integer arithmetic.
+pub fn cell_coord(q: u32, m: u32) -> u32 {
+    ((q >> 16) * m + (((q & 0xffff) * m) >> 16)) >> 16
+}
+
+/// Twin of WGSL `cell_of`: `c = ix + M (iy + M iz)`, `ix = ⌊q_x M / 2³²⌋`.
+pub fn cell_of(p: &Params, q: [u32; 3]) -> u32 {
     let m = p.cells_per_side;
-    let top = (m - 1) as f32;
-    let c = x.map(|q| (q * p.inv_cell_len).floor().clamp(0.0, top) as u32);
-    c[0] + m * (c[1] + m * c[2])
+    cell_coord(q[0], m) + m * (cell_coord(q[1], m) + m * cell_coord(q[2], m))
 }
 
 /// Twin of `cell_clear`: zero the per-cell counters.
@@ -101,12 +100,12 @@ pub fn cell_clear(p: &Params, cell_counter: &mut [u32]) {
 /// Twin of `cell_count`: `particle_cell[i] = cell_of(x_i)`, count per cell.
 pub fn cell_count(
     p: &Params,
-    pos: &[[f32; 4]],
+    pos: &[[u32; 4]],
     cell_counter: &mut [u32],
     particle_cell: &mut [u32],
 ) {
     for i in 0..p.n as usize {
-        let c = cell_of(p, xyz(pos[i]));
+        let c = cell_of(p, [pos[i][0], pos[i][1], pos[i][2]]);
         particle_cell[i] = c;
         cell_counter[c as usize] += 1;
     }
@@ -154,28 +153,29 @@ pub fn cell_sort(p: &Params, cell_start: &[u32], cell_particles: &mut [u32]) {
     }
 }
 
-/// Twin of WGSL `min_image`: minimum-image separation `b − a` of two double-single
-/// centres (error-free two-difference of the high parts, exact box shift, low parts last).
-pub fn min_image(p: &Params, b_hi: V3, b_lo: V3, a_hi: V3, a_lo: V3) -> V3 {
-    let mut out = [0.0; 3];
-    for k in 0..3 {
-        let s = b_hi[k] - a_hi[k];
-        let bb = s - b_hi[k];
-        let e = (b_hi[k] - (s - bb)) - (a_hi[k] + bb);
-        let shifted = s - p.box_len * (s * p.inv_box_len).round_ties_even();
-        out[k] = shifted + (e + (b_lo[k] - a_lo[k]));
-    }
-    out
+/// Twin of WGSL `min_image`: minimum-image separation `b − a` of fixed-point centres,
+/// the wrapping difference read as `i32`, converted and scaled by `B/2³²`.
+pub fn min_image(p: &Params, qb: [u32; 3], qa: [u32; 3]) -> V3 {
+    [0, 1, 2].map(|k| (qb[k].wrapping_sub(qa[k]) as i32) as f32 * p.pos_unit)
 }
 
 /// `|u_a × u_b|²` below which two segments count as parallel (`PARALLEL_EPS`).
 pub const PARALLEL_EPS: f32 = 1e-6;
 
+/// Twin of WGSL `seg_dist2`: squared distance from `s u_a` to the closest point of `b`.
+fn seg_dist2(d0: V3, ua: V3, ub: V3, lb: f32, beta: f32, cb: f32, s: f32) -> f32 {
+    let t = (beta * s - cb).clamp(-lb, lb);
+    let d = sub(add(d0, mul(t, ub)), mul(s, ua));
+    dot(d, d)
+}
+
 /// Twin of WGSL `closest_params`: axial coordinates `(s, t)` of the closest points of the
 /// segments `s u_a` (`|s| ≤ L_a`) and `d0 + t u_b` (`|t| ≤ L_b`). Unconstrained optimum
 /// `s = (c_a − β c_b)/|u_a × u_b|²`, `β = u_a·u_b`, `c_a = u_a·d0`, `c_b = u_b·d0`; clamp,
-/// optimal clamped `t` for it, optimal clamped `s` for that `t`. Parallel segments start
-/// from the middle of the overlap of their projections. Lengths in `d`.
+/// optimal clamped `t` for it, optimal clamped `s` for that `t`. Near-parallel segments
+/// (`|u_a × u_b|² ≤ 10⁻⁶`) start from the closer end of the overlap of their projections,
+/// or its middle when both ends are equally close (relative 10⁻⁶; truly parallel).
+/// Lengths in `d`.
 pub fn closest_params(d0: V3, ua: V3, la: f32, ub: V3, lb: f32) -> (f32, f32) {
     let beta = dot(ua, ub);
     let ca = dot(ua, d0);
@@ -187,7 +187,18 @@ pub fn closest_params(d0: V3, ua: V3, la: f32, ub: V3, lb: f32) -> (f32, f32) {
     } else {
         let lo = (-la).max(ca - lb);
         let hi = la.min(ca + lb);
-        (0.5 * (lo + hi)).clamp(-la, la)
+        let mut s = (0.5 * (lo + hi)).clamp(-la, la);
+        if lo < hi {
+            let e_lo = seg_dist2(d0, ua, ub, lb, beta, cb, lo);
+            let e_hi = seg_dist2(d0, ua, ub, lb, beta, cb, hi);
+            let tol = 1e-6 * (e_lo + e_hi);
+            if e_lo + tol < e_hi {
+                s = lo;
+            } else if e_hi + tol < e_lo {
+                s = hi;
+            }
+        }
+        s
     };
     let t = (beta * s - cb).clamp(-lb, lb);
     s = (ca + beta * t).clamp(-la, la);
@@ -218,7 +229,7 @@ pub struct PairForce {
 /// `f = kδ − γ v_n`.
 pub fn pair_force(p: &Params, a: &Body, b: &Body) -> PairForce {
     let mut out = PairForce::default();
-    let d0 = min_image(p, b.x, b.lo, a.x, a.lo);
+    let d0 = min_image(p, b.q, a.q);
     let (sa, sb) = if p.n_rods > 0 {
         closest_params(d0, a.u, a.half_len, b.u, b.half_len)
     } else {
@@ -280,8 +291,7 @@ pub fn neighbour_cells(p: &Params, c: u32) -> Vec<u32> {
 #[allow(clippy::too_many_arguments)]
 pub fn forces(
     p: &Params,
-    pos: &[[f32; 4]],
-    pos_lo: &[[f32; 4]],
+    pos: &[[u32; 4]],
     vel: &[[f32; 4]],
     force: &mut [[f32; 4]],
     axis: &[[f32; 4]],
@@ -293,7 +303,7 @@ pub fn forces(
     particle_cell: &[u32],
 ) {
     for i in 0..p.n {
-        let me = load_body(p, i, pos, pos_lo, vel, axis, omega);
+        let me = load_body(p, i, pos, vel, axis, omega);
         let mut f_sum = [0.0f32; 3];
         let mut t_sum = [0.0f32; 3];
         let mut max_overlap = 0.0f32;
@@ -304,7 +314,7 @@ pub fn forces(
                 if j == i {
                     continue;
                 }
-                let other = load_body(p, j, pos, pos_lo, vel, axis, omega);
+                let other = load_body(p, j, pos, vel, axis, omega);
                 let (a, b) = if j < i { (&other, &me) } else { (&me, &other) };
                 let pf = pair_force(p, a, b);
                 if pf.overlap <= 0.0 {
@@ -372,28 +382,12 @@ pub fn rotate_axis(u: V3, w: V3) -> V3 {
     mul(1.0 / dot(r, r).sqrt(), r)
 }
 
-/// Twin of WGSL `drift_coord`: double-single `(hi, lo) += step`, wrapped into `[0, B)`.
-pub fn drift_coord(p: &Params, hi: f32, lo: f32, step: f32) -> (f32, f32) {
-    let y = step + lo;
-    let mut h = hi + y;
-    let mut l = y - (h - hi);
-    let b = p.box_len;
-    if h >= b {
-        h -= b;
-    } else if h < 0.0 {
-        let t = h + b;
-        l += h - (t - b);
-        h = t;
-    }
-    (h, l)
-}
-
-/// Twin of `kick_drift`: half kick, drift (double-single, wrapped), axis rotation.
+/// Twin of `kick_drift`: half kick, fixed-point drift `q += round(v Δt 2³²/B)` (wrapping),
+/// axis rotation.
 #[allow(clippy::too_many_arguments)]
 pub fn kick_drift(
     p: &Params,
-    pos: &mut [[f32; 4]],
-    pos_lo: &mut [[f32; 4]],
+    pos: &mut [[u32; 4]],
     vel: &mut [[f32; 4]],
     force: &[[f32; 4]],
     axis: &mut [[f32; 4]],
@@ -403,14 +397,10 @@ pub fn kick_drift(
     for i in 0..p.n {
         half_kick(p, i, vel, force, axis, omega, torque);
         let iu = i as usize;
-        let step = mul(p.dt, xyz(vel[iu]));
-        let mut hi = [0.0; 3];
-        let mut lo = [0.0; 3];
         for k in 0..3 {
-            (hi[k], lo[k]) = drift_coord(p, pos[iu][k], pos_lo[iu][k], step[k]);
+            let step = (vel[iu][k] * p.drift_units).round_ties_even() as i32;
+            pos[iu][k] = pos[iu][k].wrapping_add(step as u32);
         }
-        pos[iu] = v4(hi, 0.0);
-        pos_lo[iu] = v4(lo, 0.0);
         if p.n_rods > 0 && i >= p.n_spheres {
             let k = (i - p.n_spheres) as usize;
             axis[k] = v4(rotate_axis(xyz(axis[k]), mul(p.dt, xyz(omega[k]))), 0.0);
@@ -518,7 +508,6 @@ pub fn forces_on(p: &Params, b: &mut super::Buffers) {
     forces(
         p,
         &b.pos,
-        &b.pos_lo,
         &b.vel,
         &mut b.force,
         &b.axis,
@@ -536,7 +525,6 @@ pub fn step(p: &Params, b: &mut super::Buffers) {
     kick_drift(
         p,
         &mut b.pos,
-        &mut b.pos_lo,
         &mut b.vel,
         &b.force,
         &mut b.axis,
