@@ -325,12 +325,26 @@ pub struct RefSim {
     pub model: Model,
     pub state: State,
     pub f: RefForces,
+    /// Σ over the steps taken of the number of contacts (contact-steps).
+    pub contact_steps: u64,
+    /// Largest particle speed `|v| + |ω| L` seen.
+    pub max_speed: f64,
 }
 
 impl RefSim {
     pub fn new(model: Model, state: State) -> Self {
         let f = ref_forces(&model, &state);
-        RefSim { model, state, f }
+        let mut r = RefSim { model, state, f, contact_steps: 0, max_speed: 0.0 };
+        r.track_speed();
+        r
+    }
+
+    fn track_speed(&mut self) {
+        let ns = self.state.n_spheres;
+        for i in 0..self.state.len() {
+            let w = if i >= ns { norm(self.state.omega[i - ns]) * self.model.rod_half_length } else { 0.0 };
+            self.max_speed = self.max_speed.max(norm(self.state.vel[i]) + w);
+        }
     }
 
     fn half_kick(&mut self) {
@@ -362,7 +376,9 @@ impl RefSim {
                 self.state.axis[k] = ref_rotate(self.state.axis[k], self.state.omega[k], dt);
             }
             self.f = ref_forces(&self.model, &self.state);
+            self.contact_steps += self.f.contacts;
             self.half_kick();
+            self.track_speed();
         }
     }
 }
@@ -437,4 +453,22 @@ pub fn plant_contacts(m: &Model, st: &mut State, first: usize, seed: u64) {
         }
         i += 2;
     }
+}
+
+/// Contact geometry of a pair whether touching or not: `(n, arm_a, arm_b, dist)`.
+pub fn ref_geometry(m: &Model, a: &RefBody, b: &RefBody) -> (V, V, V, f64) {
+    let bl = m.box_len;
+    let d0 = sub(b.x, a.x).map(|q| q - bl * (q / bl).round());
+    let (sa, sb) = ref_closest(d0, a.u, a.half_len, b.u, b.half_len);
+    let d = sub(add(d0, mul(sb, b.u)), mul(sa, a.u));
+    let dist = norm(d);
+    let n = mul(1.0 / dist, d);
+    (n, mul(sa, cross(a.u, n)), mul(sb, cross(b.u, n)), dist)
+}
+
+/// Normal relative velocity `v_n = (v_b − v_a)·n + ω_b·arm_b − ω_a·arm_a` at the pair's
+/// closest points (contract).
+pub fn normal_velocity(m: &Model, a: &RefBody, b: &RefBody) -> f64 {
+    let (n, aa, ab, _) = ref_geometry(m, a, b);
+    dot(sub(b.v, a.v), n) + dot(b.w, ab) - dot(a.w, aa)
 }

@@ -1,0 +1,315 @@
+//! Whole-step tests of the GPU backend: runs against the independent f64 reference of the
+//! contract (`gpu_support::RefSim`), energy conservation, binary-collision restitution,
+//! the sphere-only pipeline, reproducibility and errors. They need a Vulkan adapter
+//! (Mesa's lavapipe in CI) and FAIL when none is found.
+
+mod gpu_support;
+
+use gpu_support::*;
+use haff::dem::gpu::{GpuError, GpuSystem, Pipeline};
+use haff::dem::state::{Damping, Model, State, Sums};
+
+fn gpu(m: &Model, st: &State) -> GpuSystem {
+    GpuSystem::new(m, st).unwrap_or_else(|e| panic!("GPU backend unavailable (these tests require it): {e}"))
+}
+
+/// A dense mixture (η = 0.2, so that a short run has collisions), no initial contacts.
+fn dense_mixture(n: usize, alpha: f64, seed: u64) -> (Model, State) {
+    let b = box_side(n, 0.2);
+    let m = model(3.0, alpha, b, Damping::ContactMass);
+    let st = gas(n, 0.5, &m, seed, 0.0);
+    (m, st)
+}
+
+/// Statistical f32 budget for the difference of a kinetic-energy sum `Σ m v²` (or
+/// `Σ I ω²`) between the f32 GPU run and the f64 reference after the same steps.
+///
+/// Away from contacts a step changes velocities not at all (F = 0) and centres by an
+/// exactly rounded fixed-point step, so the f32 error enters only through contact forces.
+/// Per contact-step the overlap carries ≲ 10 independent roundings of size ≤ ε ℓ
+/// (ℓ = largest contact distance), i.e. a standard deviation
+/// `σ_δ = √10 ε ℓ / √3` (uniform rounding errors), to which the centres' fixed-point
+/// random walk adds `√n · B/2³²/√12` (negligible here); the normal velocity
+/// `σ_v = √10 ε v_max/√3`. The force error `σ_f = k σ_δ + γ_max σ_v` kicks each partner by
+/// `σ_f Δt` (two half kicks), changing its `v²` by `2 v_max σ_f Δt` (times `L √(m/I)` for
+/// `I ω²`). Over `S` contact-steps (from the reference run), two partners each, the
+/// independent errors add in quadrature: `σ = 2 v_max σ_f Δt √(2S) · lever`. Over runs of
+/// ≲ 0.2 collisions per particle, trajectory divergence is second order: a position error
+/// Δx shifts a collision in time by Δx/v without changing its impulse to first order. The
+/// test accepts 5σ, plus the f32 rounding of the initial state (ε Σ v² · 2).
+fn kinetic_budget(m: &Model, r: &RefSim, n_steps: usize, lever: f64, initial: f64) -> f64 {
+    let l = 2.0 * (m.rod_half_length + m.rod_radius).max(m.sphere_radius);
+    let v_max = 2.0 * r.max_speed;
+    let sig_delta = 10f64.sqrt() * EPS32 * l / 3f64.sqrt() + (n_steps as f64).sqrt() * m.box_len / 2f64.powi(32) / 12f64.sqrt();
+    let sig_v = 10f64.sqrt() * EPS32 * v_max / 3f64.sqrt();
+    let gamma_max = (m.stiffness * 0.5 * haff::dem::gpu::damping_factor(m.alpha)).sqrt();
+    let sig_f = m.stiffness * sig_delta + gamma_max * sig_v;
+    let sigma = 2.0 * v_max * sig_f * m.dt * (2.0 * r.contact_steps as f64).sqrt() * lever;
+    5.0 * sigma + 2.0 * EPS32 * initial
+}
+
+/// After `n` steps of a dense mixture at α = 0.9, the GPU's sums agree with the f64
+/// reference within the f32 budget of [`kinetic_budget`]; the contact count agrees
+/// exactly unless a pair sits within 10⁻⁶ d of touching; momentum stays zero to the
+/// round-off of the contact kicks.
+#[test]
+fn short_run_matches_f64_reference() {
+    let n_steps = 1500;
+    let (m, st) = dense_mixture(300, 0.9, 51);
+    let mut g = gpu(&m, &st);
+    assert_eq!(g.pipeline(), Pipeline::Mixture);
+    let s0 = g.sums();
+    g.step(n_steps as u32);
+    let s = g.sums();
+    let mut r = RefSim::new(m, st.clone());
+    r.step(n_steps);
+    let (ks, kr, kw) = kinetic(&m, &r.state);
+    let (ks0, kr0, kw0) = kinetic(&m, &st);
+    assert!(r.contact_steps > 1000, "too few contacts ({}) for the test to mean anything", r.contact_steps);
+    // The run must dissipate: otherwise the comparison would not test the dashpot.
+    let lost = (ks0 + kr0 + kw0) - (ks + kr + kw);
+    let lever = m.rod_half_length / m.rod_inertia.sqrt();
+    let b_s = kinetic_budget(&m, &r, n_steps, 1.0, ks0);
+    let b_r = kinetic_budget(&m, &r, n_steps, 1.0, kr0);
+    let b_w = kinetic_budget(&m, &r, n_steps, lever, kw0);
+    assert!(lost > 20.0 * (b_s + b_r + b_w), "dissipated energy {lost} is not resolved by the budget");
+    assert!((s.sphere_mv2 - ks).abs() <= b_s, "Σ v² spheres: GPU {} vs f64 {ks} (budget {b_s:e})", s.sphere_mv2);
+    assert!((s.rod_mv2 - kr).abs() <= b_r, "Σ v² rods: GPU {} vs f64 {kr} (budget {b_r:e})", s.rod_mv2);
+    assert!((s.rod_iw2 - kw).abs() <= b_w, "Σ I ω²: GPU {} vs f64 {kw} (budget {b_w:e})", s.rod_iw2);
+
+    let borderline = borderline_pairs(&m, &r.state, 1e-6);
+    let dc = (s.contacts as i64 - r.f.contacts as i64).unsigned_abs();
+    assert!(dc <= borderline, "contacts: GPU {} vs f64 {} ({borderline} borderline)", s.contacts, r.f.contacts);
+    // Largest overlap: the f32 overlap error (≤ 10 ε ℓ) plus the centres' divergence,
+    // bounded by the velocity budget over the run time.
+    let dmax = 10.0 * EPS32 * 2.0 + (b_s + b_r) * n_steps as f64 * m.dt;
+    assert!((s.max_overlap - r.f.max_overlap).abs() <= dmax, "max overlap {} vs {}", s.max_overlap, r.f.max_overlap);
+    // Momentum: exactly opposite pair forces; each contact kick rounds a velocity by
+    // ≤ ε v_max per component, S contact-steps × 2 partners × 2 half kicks (worst case).
+    let dp = 4.0 * EPS32 * 2.0 * r.max_speed * r.contact_steps as f64 + s0.momentum.iter().map(|p| p.abs()).sum::<f64>();
+    assert!(norm(s.momentum) <= dp, "momentum {:?} exceeds {dp:e}", s.momentum);
+}
+
+/// Pairs whose overlap lies within `tol` of zero (contact status decided by round-off).
+fn borderline_pairs(m: &Model, st: &State, tol: f64) -> u64 {
+    let n = st.len();
+    let mut c = 0;
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (ref_body(m, st, i), ref_body(m, st, j));
+            let d0 = sub(b.x, a.x).map(|q| q - m.box_len * (q / m.box_len).round());
+            if norm(d0) > 2.0 * (m.rod_half_length + m.rod_radius) + 0.01 {
+                continue;
+            }
+            if ref_overlap(m, &a, &b).abs() < tol {
+                c += 1;
+            }
+        }
+    }
+    c
+}
+
+/// Total energy `Σ v²/2 + Σ I ω²/2 + Σ k δ²/2` (f64) of a state.
+fn energy(m: &Model, st: &State) -> f64 {
+    let (a, b, c) = kinetic(m, st);
+    0.5 * (a + b + c) + potential(m, st)
+}
+
+/// Elastic gas (α = 1): the GPU's total energy after `n` steps differs from the initial
+/// one by no more than the integrator's own error (the f64 reference's, same model, same
+/// Δt) plus the f32 budget of [`kinetic_budget`] (halved for energies, plus the potential
+/// energy's `k δ σ_δ` per contact, folded in by the factor 2 margin of the
+/// velocity-lever term).
+#[test]
+fn elastic_run_conserves_energy_to_f32_level() {
+    let n_steps = 1500;
+    let (m, st) = dense_mixture(300, 1.0, 52);
+    let e0 = energy(&m, &st);
+    let mut g = gpu(&m, &st);
+    g.step(n_steps as u32);
+    let e_gpu = energy(&m, &g.download());
+    let mut r = RefSim::new(m, st.clone());
+    r.step(n_steps);
+    let e_ref = energy(&m, &r.state);
+    assert!(r.contact_steps > 1000, "too few contacts ({})", r.contact_steps);
+    let lever = 1.0 + m.rod_half_length / m.rod_inertia.sqrt();
+    let (k0s, k0r, k0w) = kinetic(&m, &st);
+    let budget = kinetic_budget(&m, &r, n_steps, lever, k0s + k0r + k0w);
+    let integ = (e_ref - e0).abs();
+    assert!(
+        (e_gpu - e0).abs() <= integ + budget,
+        "energy: E0 {e0}, GPU {e_gpu}, f64 {e_ref}: |ΔE_gpu| {:e} > integrator {integ:e} + f32 {budget:e}",
+        (e_gpu - e0).abs()
+    );
+    // The budget must be meaningful: well below the energy itself.
+    assert!(budget < 1e-4 * e0, "f32 budget {budget:e} is not a test of conservation");
+}
+
+/// Binary collisions on the GPU, sphere–sphere, rod–sphere and rod–rod over random
+/// geometries (random axes, random approach direction, random spins): with contact-mass
+/// damping the normal contact velocity after/before is −α within 10⁻³ (the issue's
+/// tolerance; the linear spring–dashpot gives exactly α for a constant effective mass,
+/// and the Verlet error at Δt = t_c/50 and the change of the lever arms during the
+/// contact must stay below it). Momentum is conserved to the round-off of the kicks.
+#[test]
+fn binary_collisions_restitution_is_alpha() {
+    let mut rng_seed = 60;
+    for (kind, n_s) in [("SS", 2usize), ("RS", 1), ("RR", 0)] {
+        for &alpha in &[0.5, 0.8, 0.95] {
+            for _ in 0..4 {
+                rng_seed += 1;
+                let (e, dp) = collide(kind, n_s, alpha, rng_seed);
+                assert!((e - alpha).abs() <= 1e-3, "{kind} α = {alpha}, seed {rng_seed}: restitution {e}");
+                assert!(dp <= 1e-5, "{kind}: momentum changed by {dp:e}");
+            }
+        }
+    }
+}
+
+/// One collision: returns (−v_n after / v_n before, |ΔP|).
+fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> (f64, f64) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let m = model(3.0, alpha, 12.0, Damping::ContactMass);
+    let rods = 2 - n_spheres;
+    let mut st = State {
+        n_spheres,
+        pos: vec![[6.0; 3], [6.0; 3]],
+        vel: vec![[0.0; 3], [0.0; 3]],
+        axis: (0..rods).map(|_| unit(&mut rng)).collect(),
+        omega: vec![],
+    };
+    for k in 0..rods {
+        let u = st.axis[k];
+        let g = [gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)];
+        st.omega.push(mul(0.5, sub(g, mul(dot(g, u), u))));
+    }
+    st.vel[0] = [gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)].map(|x| 0.3 * x);
+    st.vel[1] = [gauss(&mut rng), gauss(&mut rng), gauss(&mut rng)].map(|x| 0.3 * x);
+    let dir = unit(&mut rng);
+    let gap = 1.5 * m.dt * 1.0;
+    let a = ref_body(&m, &st, 0);
+    let b = ref_body(&m, &st, 1);
+    st.pos[1] = place_at_overlap(&m, &a, &b, dir, -gap);
+    // Make the pair approach with v_n = −1 at its closest points.
+    let (a, b) = (ref_body(&m, &st, 0), ref_body(&m, &st, 1));
+    let vn = normal_velocity(&m, &a, &b);
+    let (n, _, _, _) = ref_geometry(&m, &a, &b);
+    st.vel[1] = sub(st.vel[1], mul(vn + 1.0, n));
+    let _ = rng.random::<f64>();
+    let p0 = add(st.vel[0], st.vel[1]);
+
+    let mut g = gpu(&m, &st);
+    let mut before = st.clone();
+    let mut touched = false;
+    let mut after = None;
+    for _ in 0..2000 {
+        let prev = g.download();
+        g.step(1);
+        let c = g.sums().contacts;
+        if c > 0 && !touched {
+            touched = true;
+            before = prev;
+        }
+        if c == 0 && touched {
+            after = Some(g.download());
+            break;
+        }
+    }
+    let after = after.unwrap_or_else(|| panic!("{kind}: the collision did not end (touched: {touched})"));
+    let vb = normal_velocity(&m, &ref_body(&m, &before, 0), &ref_body(&m, &before, 1));
+    let va = normal_velocity(&m, &ref_body(&m, &after, 0), &ref_body(&m, &after, 1));
+    let dp = norm(sub(add(after.vel[0], after.vel[1]), p0));
+    (-va / vb, dp)
+}
+
+/// β = 0 selects the sphere-only pipeline (rod code specialised away, rod buffers are
+/// one-element dummies); any rod selects the mixture pipeline with full rod buffers.
+#[test]
+fn sphere_only_pipeline_for_beta_zero() {
+    let b = box_side(200, 0.05);
+    let m = model(3.0, 0.9, b, Damping::ContactMass);
+    let st = gas(200, 0.0, &m, 71, 0.0);
+    let mut g = gpu(&m, &st);
+    assert_eq!(g.pipeline(), Pipeline::SpheresOnly);
+    assert_eq!(g.rod_buffer_bytes(), 16);
+    g.step(10);
+    let s = g.sums();
+    assert_eq!(s.rod_mv2, 0.0);
+    assert_eq!(s.rod_iw2, 0.0);
+    assert!(s.sphere_mv2 > 0.0);
+    let st = gas(200, 0.01, &m, 72, 0.0);
+    assert_eq!(st.n_rods(), 2);
+    let g = gpu(&m, &st);
+    assert_eq!(g.pipeline(), Pipeline::Mixture);
+    assert_eq!(g.rod_buffer_bytes(), 2 * 16);
+}
+
+/// Same initial state, same numbers: two systems give bitwise identical states and sums
+/// (the cell lists are sorted, the reductions have a fixed order). Rescale multiplies
+/// every v and ω by c exactly as an f32 multiply; upload/download round-trips the state
+/// to f32 (velocities) and B/2³² (centres).
+#[test]
+fn reproducible_rescale_and_roundtrip() {
+    let (m, st) = dense_mixture(256, 0.9, 81);
+    let mut g1 = gpu(&m, &st);
+    let mut g2 = gpu(&m, &st);
+    g1.step(300);
+    g2.step(300);
+    let (a, b) = (g1.download(), g2.download());
+    assert_eq!(a, b, "same state after the same steps");
+    assert_eq!(g1.sums(), g2.sums());
+
+    let s_before: Sums = g1.sums();
+    g1.rescale(0.5);
+    let s_after = g1.sums();
+    // Σ v² scales by c² = 1/4 exactly up to the f32 rounding of c v (≤ 2ε relative per term).
+    for (x, y) in [(s_before.sphere_mv2, s_after.sphere_mv2), (s_before.rod_mv2, s_after.rod_mv2), (s_before.rod_iw2, s_after.rod_iw2)] {
+        assert!((y - 0.25 * x).abs() <= 16.0 * EPS32 * x, "rescale: {y} vs {x}/4");
+    }
+    let down = g1.download();
+    for i in 0..down.len() {
+        for k in 0..3 {
+            assert_eq!(down.vel[i][k] as f32, (a.vel[i][k] as f32) * 0.5, "rescale is one f32 multiply");
+        }
+    }
+    // Round trip: upload what was downloaded, download again.
+    g2.upload(&down);
+    let again = g2.download();
+    assert_eq!(again, down, "upload/download round trip of an f32-exact state");
+    let d = g2.download();
+    let original = st;
+    let mut g3 = gpu(&m, &original);
+    let back = g3.download();
+    for i in 0..back.len() {
+        for k in 0..3 {
+            let dx = (back.pos[i][k] - original.pos[i][k]).abs();
+            assert!(dx <= m.box_len / 2f64.powi(33) * 1.000001, "centre rounding {dx:e}");
+            let dv = (back.vel[i][k] - original.vel[i][k]).abs();
+            assert!(dv <= EPS32 * original.vel[i][k].abs(), "velocity rounding {dv:e}");
+        }
+    }
+    let _ = d;
+}
+
+/// Scenes the backend cannot run get a one-line error naming the problem, not a panic.
+#[test]
+fn bad_scenes_get_one_line_errors() {
+    let mut m = model(3.0, 0.9, 2.0, Damping::ContactMass);
+    let st = State { n_spheres: 2, pos: vec![[0.2; 3], [1.2; 3]], vel: vec![[0.0; 3]; 2], axis: vec![], omega: vec![] };
+    m.box_len = 1.5;
+    let e = GpuSystem::new(&m, &st).err().expect("box below twice the contact distance");
+    assert!(matches!(e, GpuError::Scene(_)));
+    let msg = e.to_string();
+    assert!(msg.contains("box side") && !msg.contains('\n'), "{msg}");
+
+    m.box_len = 20.0;
+    m.alpha = 1.5;
+    let msg = GpuSystem::new(&m, &st).err().expect("alpha > 1").to_string();
+    assert!(msg.contains("alpha") && !msg.contains('\n'), "{msg}");
+
+    m.alpha = 0.9;
+    let bad = State { n_spheres: 1, pos: vec![[0.2; 3], [1.2; 3]], vel: vec![[0.0; 3]; 2], axis: vec![], omega: vec![] };
+    let msg = GpuSystem::new(&m, &bad).err().expect("rod arrays missing").to_string();
+    assert!(msg.contains("state arrays disagree") && !msg.contains('\n'), "{msg}");
+}
