@@ -334,7 +334,13 @@ pub struct RefSim {
 impl RefSim {
     pub fn new(model: Model, state: State) -> Self {
         let f = ref_forces(&model, &state);
-        let mut r = RefSim { model, state, f, contact_steps: 0, max_speed: 0.0 };
+        let mut r = RefSim {
+            model,
+            state,
+            f,
+            contact_steps: 0,
+            max_speed: 0.0,
+        };
         r.track_speed();
         r
     }
@@ -342,7 +348,11 @@ impl RefSim {
     fn track_speed(&mut self) {
         let ns = self.state.n_spheres;
         for i in 0..self.state.len() {
-            let w = if i >= ns { norm(self.state.omega[i - ns]) * self.model.rod_half_length } else { 0.0 };
+            let w = if i >= ns {
+                norm(self.state.omega[i - ns]) * self.model.rod_half_length
+            } else {
+                0.0
+            };
             self.max_speed = self.max_speed.max(norm(self.state.vel[i]) + w);
         }
     }
