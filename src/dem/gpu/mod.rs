@@ -15,9 +15,11 @@
 //! separations come out with f32 round-off of the separation itself.
 //!
 //! # Cell list
-//! `M = ⌊B / (c_max (1 + 10⁻⁶))⌋` cells per side, `c_max` the largest centre distance at
-//! which two particles of the scene can touch (`2σ`, `σ + r + L`, `2(r + L)`), so a contact
-//! partner is always in one of the 27 neighbour cells. When `M < 3` the neighbour cells
+//! `M = min(⌊B / (c_max (1 + 10⁻⁶))⌋, round((N/0.25)^{1/3}), 1024)` cells per side,
+//! `c_max` the largest centre distance at which two particles of the scene can touch
+//! (`2σ`, `σ + r + L`, `2(r + L)`), so cells are at least `c_max` wide and a contact
+//! partner is always in one of the 27 neighbour cells; in a dilute gas the second term
+//! keeps the number of (mostly empty) cells near 4N. When `M < 3` the neighbour cells
 //! would repeat, so the grid falls back to a single cell (`M = 1`) and `forces` visits all
 //! pairs with the minimum image. `B ≥ 2 c_max` is required (else a particle could touch two
 //! images of another).
@@ -160,6 +162,11 @@ pub fn damping_factor(alpha: f64) -> f64 {
     4.0 / (q * q + 1.0)
 }
 
+/// Target mean number of particles per cell when the gas is dilute enough for cells of
+/// side `c_max` to be mostly empty (see [`Params::new`]). Chosen on lavapipe among
+/// 0.1–4 (0.1–0.5 were within the noise of a shared machine); not tuned on a real GPU.
+pub const CELL_OCCUPANCY: f64 = 0.25;
+
 impl Params {
     /// Parameters for `model` and a scene of `n_spheres` spheres and `n_rods` rods.
     ///
@@ -195,11 +202,13 @@ impl Params {
                 "box side {b} d is below twice the largest contact distance {c_max} d"
             )));
         }
-        // The margin keeps the f32 cell length at or above c_max despite rounding.
-        let mut m = (b / (c_max * (1.0 + 1e-6))).floor() as u64;
-        // Cap the grid at 2^21 cells (a scan of that size stays cheap); coarser cells are
-        // still correct, only slower.
-        m = m.min(128);
+        // Cells at least c_max wide (the margin absorbs rounding), but no more cells than
+        // about N / CELL_OCCUPANCY: in a dilute gas the per-cell passes (clear, scan,
+        // sort) over mostly empty cells would cost more than the pair checks they save.
+        // Coarser cells are always correct, only the gather visits more candidates.
+        let m_fine = (b / (c_max * (1.0 + 1e-6))).floor() as u64;
+        let m_dilute = ((n as f64 / CELL_OCCUPANCY).cbrt().round() as u64).max(1);
+        let m = m_fine.min(m_dilute).min(1024);
         let (m, reach) = if m < 3 {
             (1u32, 0u32)
         } else {
