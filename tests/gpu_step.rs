@@ -22,32 +22,9 @@ fn dense_mixture(n: usize, alpha: f64, seed: u64) -> (Model, State) {
     (m, st)
 }
 
-/// Statistical f32 budget for the difference of a kinetic-energy sum `Σ m v²` (or
-/// `Σ I ω²`) between the f32 GPU run and the f64 reference after the same steps.
-///
-/// Away from contacts a step changes velocities not at all (F = 0) and centres by an
-/// exactly rounded fixed-point step, so the f32 error enters only through contact forces.
-/// Per contact-step the overlap carries ≲ 10 independent roundings of size ≤ ε ℓ
-/// (ℓ = largest contact distance), i.e. a standard deviation
-/// `σ_δ = √10 ε ℓ / √3` (uniform rounding errors), to which the centres' fixed-point
-/// random walk adds `√n · B/2³²/√12` (negligible here); the normal velocity
-/// `σ_v = √10 ε v_max/√3`. The force error `σ_f = k σ_δ + γ_max σ_v` kicks each partner by
-/// `σ_f Δt` (two half kicks), changing its `v²` by `2 v_max σ_f Δt` (times `L √(m/I)` for
-/// `I ω²`). Over `S` contact-steps (from the reference run), two partners each, the
-/// independent errors add in quadrature: `σ = 2 v_max σ_f Δt √(2S) · lever`. Over runs of
-/// ≲ 0.2 collisions per particle, trajectory divergence is second order: a position error
-/// Δx shifts a collision in time by Δx/v without changing its impulse to first order. The
-/// test accepts 5σ, plus the f32 rounding of the initial state (ε Σ v² · 2).
+/// [`f32_kinetic_budget`] with the reference run's contact-steps and largest speed.
 fn kinetic_budget(m: &Model, r: &RefSim, n_steps: usize, lever: f64, initial: f64) -> f64 {
-    let l = 2.0 * (m.rod_half_length + m.rod_radius).max(m.sphere_radius);
-    let v_max = 2.0 * r.max_speed;
-    let sig_delta = 10f64.sqrt() * EPS32 * l / 3f64.sqrt()
-        + (n_steps as f64).sqrt() * m.box_len / 2f64.powi(32) / 12f64.sqrt();
-    let sig_v = 10f64.sqrt() * EPS32 * v_max / 3f64.sqrt();
-    let gamma_max = (m.stiffness * 0.5 * haff::dem::gpu::damping_factor(m.alpha)).sqrt();
-    let sig_f = m.stiffness * sig_delta + gamma_max * sig_v;
-    let sigma = 2.0 * v_max * sig_f * m.dt * (2.0 * r.contact_steps as f64).sqrt() * lever;
-    5.0 * sigma + 2.0 * EPS32 * initial
+    f32_kinetic_budget(m, r.contact_steps, r.max_speed, n_steps, lever, initial)
 }
 
 /// After `n` steps of a dense mixture at α = 0.9, the GPU's sums agree with the f64

@@ -1,6 +1,13 @@
 //! Shared by the GPU tests: test scenes and an independent f64 reference implementation of
 //! the model contract of `haff::dem` (all pairs, no cell list, f64 throughout), written
 //! from the contract text, not from the kernels.
+//!
+//! For a CPU-backend-vs-GPU-backend test: build a scene with [`model`] and [`gas`] (or the
+//! scene module's own), run both backends the same number of steps from the same `State`,
+//! and compare their `Sums` with [`f32_kinetic_budget`], feeding it the CPU run's
+//! contact-steps (Σ over steps of `Sums::contacts`) and largest speed; see
+//! `tests/gpu_step.rs::short_run_matches_f64_reference`, which does exactly this against
+//! [`RefSim`].
 #![allow(dead_code)]
 
 use haff::dem::state::{Damping, Model, State};
@@ -481,4 +488,39 @@ pub fn ref_geometry(m: &Model, a: &RefBody, b: &RefBody) -> (V, V, V, f64) {
 pub fn normal_velocity(m: &Model, a: &RefBody, b: &RefBody) -> f64 {
     let (n, aa, ab, _) = ref_geometry(m, a, b);
     dot(sub(b.v, a.v), n) + dot(b.w, ab) - dot(a.w, aa)
+}
+
+/// Statistical f32 budget for the difference of a kinetic-energy sum `Σ m v²` (or
+/// `Σ I ω²`) between the f32 GPU run and the f64 reference after the same steps.
+///
+/// Away from contacts a step changes velocities not at all (F = 0) and centres by an
+/// exactly rounded fixed-point step, so the f32 error enters only through contact forces.
+/// Per contact-step the overlap carries ≲ 10 independent roundings of size ≤ ε ℓ
+/// (ℓ = largest contact distance), i.e. a standard deviation
+/// `σ_δ = √10 ε ℓ / √3` (uniform rounding errors), to which the centres' fixed-point
+/// random walk adds `√n · B/2³²/√12` (negligible here); the normal velocity
+/// `σ_v = √10 ε v_max/√3`. The force error `σ_f = k σ_δ + γ_max σ_v` kicks each partner by
+/// `σ_f Δt` (two half kicks), changing its `v²` by `2 v_max σ_f Δt` (times `L √(m/I)` for
+/// `I ω²`). Over `S` contact-steps (from the reference run), two partners each, the
+/// independent errors add in quadrature: `σ = 2 v_max σ_f Δt √(2S) · lever`. Over runs of
+/// ≲ 0.2 collisions per particle, trajectory divergence is second order: a position error
+/// Δx shifts a collision in time by Δx/v without changing its impulse to first order. The
+/// test accepts 5σ, plus the f32 rounding of the initial state (ε Σ v² · 2).
+pub fn f32_kinetic_budget(
+    m: &Model,
+    contact_steps: u64,
+    max_speed: f64,
+    n_steps: usize,
+    lever: f64,
+    initial: f64,
+) -> f64 {
+    let l = 2.0 * (m.rod_half_length + m.rod_radius).max(m.sphere_radius);
+    let v_max = 2.0 * max_speed;
+    let sig_delta = 10f64.sqrt() * EPS32 * l / 3f64.sqrt()
+        + (n_steps as f64).sqrt() * m.box_len / 2f64.powi(32) / 12f64.sqrt();
+    let sig_v = 10f64.sqrt() * EPS32 * v_max / 3f64.sqrt();
+    let gamma_max = (m.stiffness * 0.5 * haff::dem::gpu::damping_factor(m.alpha)).sqrt();
+    let sig_f = m.stiffness * sig_delta + gamma_max * sig_v;
+    let sigma = 2.0 * v_max * sig_f * m.dt * (2.0 * contact_steps as f64).sqrt() * lever;
+    5.0 * sigma + 2.0 * EPS32 * initial
 }
