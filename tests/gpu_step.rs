@@ -130,9 +130,9 @@ fn energy(m: &Model, st: &State) -> f64 {
 
 /// Elastic gas (α = 1): the GPU's total energy after `n` steps differs from the initial
 /// one by no more than the integrator's own error (the f64 reference's, same model, same
-/// Δt) plus the f32 budget of [`kinetic_budget`] (halved for energies, plus the potential
-/// energy's `k δ σ_δ` per contact, folded in by the factor 2 margin of the
-/// velocity-lever term).
+/// Δt) plus the f32 budget: [`kinetic_budget`] of `Σ v² + Σ I ω²` (twice the kinetic
+/// energy, so a factor-2 margin), with lever `1 + L/√I` covering both sums, plus the
+/// potential energy's error `Σ_contacts k δ |Δδ|` with `|Δδ| ≤ 10 ε ℓ`.
 #[test]
 fn elastic_run_conserves_energy_to_f32_level() {
     let n_steps = 1500;
@@ -151,7 +151,9 @@ fn elastic_run_conserves_energy_to_f32_level() {
     );
     let lever = 1.0 + m.rod_half_length / m.rod_inertia.sqrt();
     let (k0s, k0r, k0w) = kinetic(&m, &st);
-    let budget = kinetic_budget(&m, &r, n_steps, lever, k0s + k0r + k0w);
+    let l = 2.0 * (m.rod_half_length + m.rod_radius);
+    let budget = kinetic_budget(&m, &r, n_steps, lever, k0s + k0r + k0w)
+        + r.f.contacts as f64 * m.stiffness * r.f.max_overlap * 10.0 * EPS32 * l;
     let integ = (e_ref - e0).abs();
     assert!(
         (e_gpu - e0).abs() <= integ + budget,

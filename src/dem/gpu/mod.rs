@@ -972,8 +972,8 @@ pub fn sums_from_partials(partials: &[[f32; 4]]) -> Sums {
         s.rod_mv2 += a[1] as f64;
         s.rod_iw2 += a[2] as f64;
         s.max_overlap = s.max_overlap.max(a[3] as f64);
-        for k in 0..3 {
-            s.momentum[k] += b[k] as f64;
+        for (p, bk) in s.momentum.iter_mut().zip(&b[..3]) {
+            *p += *bk as f64;
         }
         s.contacts += b[3].to_bits() as u64;
     }

@@ -365,6 +365,9 @@ fn half_kick(
 /// Twin of WGSL `rotate_axis`: Rodrigues rotation of `u` by `w = ω Δt`,
 /// `u' = u + (sin θ/θ)(w × u) + ((1 − cos θ)/θ²)(w × (w × u))`, `θ = |w|` (Taylor series
 /// to θ⁶ for θ² < 1/16), renormalised.
+// The series coefficients are the WGSL's decimal literals, digit for digit, so both parse
+// to the same f32.
+#[allow(clippy::excessive_precision)]
 pub fn rotate_axis(u: V3, w: V3) -> V3 {
     let th2 = dot(w, w);
     let (sa, cb) = if th2 < 0.0625 {
