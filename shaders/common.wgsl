@@ -4,8 +4,10 @@
 // twins in `src/dem/gpu/twin.rs` take the same buffers in the same order.
 
 // Pipeline-overridable constant: false for a sphere-only scene (beta = 0). Every rod code
-// path below is behind `if (HAS_RODS)`, which naga folds to a constant before the driver
-// sees the shader, so the sphere-only pipeline carries no rod work.
+// path (axis/omega/torque loads and stores, closest points of segments, lever arms, axis
+// rotation) is behind `if (HAS_RODS)`; wgpu substitutes the constant at pipeline creation,
+// so in the sphere-only pipeline those branches are constant-false and compiled away, and
+// the rod bindings are one-element dummies that are never touched.
 override HAS_RODS: bool = true;
 
 // Threads per workgroup of the per-particle and per-cell kernels.

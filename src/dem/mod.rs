@@ -59,9 +59,10 @@
 //! puts into the scene (the CLI computes it from `crate::theory`; the simulator never does).
 //!
 //! # Layout of the flat state shared with the GPU (`gpu::FlatState`)
-//! Structure of arrays, f64 on the host, converted to `vec4<f32>` on the GPU:
-//! `pos[i] = [x, y, z, 0]`, `vel[i] = [vx, vy, vz, 0]`, for rods only (index `i − N_S`):
-//! `axis[k] = [ux, uy, uz, 0]`, `omega[k] = [ωx, ωy, ωz, 0]`.
+//! Structure of arrays, f64 on the host, converted to `vec4` on the GPU:
+//! `pos[i] = [qx, qy, qz, 0]` as `vec4<u32>` fixed point (`x = q B / 2³²`, see
+//! `gpu::FlatState` for why not f32), `vel[i] = [vx, vy, vz, 0]`, for rods only (index
+//! `i − N_S`): `axis[k] = [ux, uy, uz, 0]`, `omega[k] = [ωx, ωy, ωz, 0]`, all `vec4<f32>`.
 
 pub mod gpu;
 pub mod state;

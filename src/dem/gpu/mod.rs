@@ -25,9 +25,10 @@
 //! images of another).
 //!
 //! # Sphere-only pipeline
-//! With no rods the pipelines are built with the WGSL override `HAS_RODS = false`, which
-//! removes every rod code path, and the rod buffers are 16-byte dummies
-//! ([`GpuSystem::pipeline`]).
+//! With no rods the pipelines are built with the WGSL override `HAS_RODS = false`: every
+//! rod code path is behind `if (HAS_RODS)`, constant-false and compiled away there, and
+//! the rod buffers are 16-byte dummies ([`GpuSystem::pipeline`],
+//! [`GpuSystem::rod_buffer_bytes`]).
 
 pub mod twin;
 
