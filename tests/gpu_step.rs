@@ -185,7 +185,8 @@ fn elastic_run_conserves_energy_to_f32_level() {
 ///   (the tolerance; the linear spring–dashpot gives exactly α in continuous time,
 ///   and velocity Verlet at Δt = t_c/50 stays below 10⁻³ for α ≥ 0.8 — at α = 0.5 its
 ///   O(ζ ω₀ Δt) error reaches 4·10⁻³, a property of the contract's integrator);
-/// * momentum is conserved to the round-off of the kicks (≤ 2ε|v| per kick and partner).
+/// * momentum is conserved to the round-off of the kicks (≤ 2ε|v| per kick and partner),
+///   and so is the angular momentum (see `collide` for the bound).
 #[test]
 fn binary_collisions_restitution() {
     let mut seed = 60;
@@ -214,12 +215,20 @@ fn binary_collisions_restitution() {
                     "{kind}: momentum changed by {:e} > {dp_max:e}",
                     c.dp
                 );
+                assert!(
+                    c.dl <= c.dl_max,
+                    "{kind}: angular momentum changed by {:e} > {:e}",
+                    c.dl,
+                    c.dl_max
+                );
             }
         }
     }
 }
 
 struct Collision {
+    dl: f64,
+    dl_max: f64,
     e_gpu: f64,
     e_ref: f64,
     budget: f64,
@@ -261,10 +270,13 @@ fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> Collision {
     let p0 = add(st.vel[0], st.vel[1]);
 
     let mut g = gpu(&m, &st);
+    let start = g.download();
     let (mut before, mut touched, mut after, mut steps) = (st.clone(), false, None, 0);
+    let mut all_steps = 0;
     for _ in 0..2000 {
         let prev = g.download();
         g.step(1);
+        all_steps += 1;
         let c = g.sums().contacts;
         if c > 0 {
             steps += 1;
@@ -287,6 +299,20 @@ fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> Collision {
     };
     let e_gpu = restitution(&before, &after);
     let dp = norm(sub(add(after.vel[0], after.vel[1]), p0));
+    let dl = norm(sub(
+        angular_momentum(&m, &after),
+        angular_momentum(&m, &start),
+    ));
+    // Velocity Verlet conserves L = Σ x × v + Σ I ω exactly for this contact law: a kick
+    // changes it by (Δt/2) f D × n = 0 (torques are the lever arms × the pair force), a
+    // drift by v Δt × v = 0, the axis rotation not at all. What remains is round-off: per
+    // contact half kick and particle ≤ 4ε (|x| + L)(|v| + |ω| L) (the f32 kick and the
+    // f32 normal's D × n ≈ ε|D|), and per step the fixed-point rounding of the centres
+    // (B/2³² |v| per particle).
+    let x_max = 7.0 + m.rod_half_length;
+    let speed = 3.0;
+    let dl_max = steps as f64 * 2.0 * 2.0 * 4.0 * EPS32 * x_max * speed * (1.0 + m.rod_half_length)
+        + all_steps as f64 * 2.0 * m.box_len / 2f64.powi(32) * speed;
 
     let mut r = RefSim::new(m, st.clone());
     let (mut rb, mut rt, mut ra) = (st.clone(), false, None);
@@ -317,6 +343,8 @@ fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> Collision {
     // v_n before is −1 by construction; the velocity-rounding of the state adds ε v_max.
     let budget = 5.0 * (steps as f64).sqrt() * sig_f * m.dt / mu_min + 4.0 * EPS32 * v_max;
     Collision {
+        dl,
+        dl_max,
         e_gpu,
         e_ref,
         budget,
@@ -457,4 +485,17 @@ fn bad_scenes_get_one_line_errors() {
         msg.contains("state arrays disagree") && !msg.contains('\n'),
         "{msg}"
     );
+}
+
+/// Total angular momentum about the origin, `Σ x × v + Σ I ω` (m = 1; the colliding pair
+/// stays away from the box faces, so the centres need no unwrapping).
+fn angular_momentum(m: &Model, st: &State) -> V {
+    let mut l = [0.0; 3];
+    for i in 0..st.len() {
+        l = add(l, cross(st.pos[i], st.vel[i]));
+    }
+    for w in &st.omega {
+        l = add(l, mul(m.rod_inertia, *w));
+    }
+    l
 }
