@@ -518,3 +518,72 @@ impl FlatState64 {
         s
     }
 }
+
+/// A whole run: `GpuSystem::step` (the eight kernels in sequence) against `twin::step` on
+/// the same buffers for 200 steps. The two evaluate the same f32 operations; they may
+/// differ only where the GPU contracts to FMA or approximates `sqrt`/division, each
+/// difference bounded as an f32 rounding, so the sums agree within twice the f32 budget
+/// of an f32 run against exact arithmetic (`f32_kinetic_budget`, with the twin's
+/// contact-steps). On a driver with IEEE-exact arithmetic and no contraction (lavapipe
+/// here) they agree bit for bit.
+#[test]
+fn whole_steps_match_twin() {
+    let n_steps = 200;
+    let (m, st) = contact_scene(500, 0.5, 91);
+    let mut g = gpu(&m, &st);
+    let p = g.params();
+    let mut h = g.buffers();
+    let mut contact_steps = 0u64;
+    let mut max_speed: f64 = 0.0;
+    for _ in 0..n_steps {
+        twin::step(&p, &mut h);
+        contact_steps += h.contact_count.iter().map(|&c| c as u64).sum::<u64>();
+        for v in &h.vel {
+            max_speed = max_speed.max(norm(f64v(*v)));
+        }
+        for w in &h.omega {
+            max_speed = max_speed.max(norm(f64v(*w)) * m.rod_half_length + 3.0);
+        }
+    }
+    g.step(n_steps);
+    let d = g.buffers();
+    let sums = |b: &Buffers| {
+        let mut part = b.partials.clone();
+        twin::sums(&p, &b.vel, &b.force, &b.omega, &b.contact_count, &mut part);
+        sums_from_partials(&part)
+    };
+    let (sg, sh) = (sums(&d), sums(&h));
+    assert!(contact_steps > 10_000, "too few contacts ({contact_steps})");
+    let (k0s, k0r, k0w) = kinetic(&m, &st);
+    let lever = m.rod_half_length / m.rod_inertia.sqrt();
+    for (name, a, b, lev, init) in [
+        ("Σ v² spheres", sg.sphere_mv2, sh.sphere_mv2, 1.0, k0s),
+        ("Σ v² rods", sg.rod_mv2, sh.rod_mv2, 1.0, k0r),
+        ("Σ I ω²", sg.rod_iw2, sh.rod_iw2, lever, k0w),
+    ] {
+        let budget =
+            2.0 * f32_kinetic_budget(&m, contact_steps, max_speed, n_steps as usize, lev, init);
+        assert!(
+            (a - b).abs() <= budget,
+            "{name}: GPU {a} vs twin {b} (budget {budget:e})"
+        );
+    }
+    // Contacts: equal, except pairs within round-off of touching (|δ| ≤ 4C), whose status
+    // one rounding can flip.
+    let body = |i: u32| twin::load_body(&p, i, &h.pos, &h.vel, &h.axis, &h.omega);
+    let mut borderline = 0u64;
+    for i in 0..p.n {
+        for j in i + 1..p.n {
+            if pair_overlap(&p, &body(i), &body(j)).abs() <= 4.0 * C {
+                borderline += 1;
+            }
+        }
+    }
+    let dc = (sg.contacts as i64 - sh.contacts as i64).unsigned_abs();
+    assert!(
+        dc <= borderline,
+        "contacts: GPU {} vs twin {} ({borderline} borderline)",
+        sg.contacts,
+        sh.contacts
+    );
+}
