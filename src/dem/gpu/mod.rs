@@ -189,8 +189,21 @@ impl Params {
                 model.alpha
             )));
         }
-        if n_rods > 0 && !(finite_pos(model.rod_radius) && finite_pos(model.rod_inertia)) {
-            return Err(GpuError::Scene("rod radius and inertia must be > 0".into()));
+        if n_spheres > 0 && !finite_pos(model.sphere_radius) {
+            return Err(GpuError::Scene(format!(
+                "sphere radius {} must be > 0",
+                model.sphere_radius
+            )));
+        }
+        if n_rods > 0
+            && !(finite_pos(model.rod_radius)
+                && finite_pos(model.rod_inertia)
+                && model.rod_half_length.is_finite()
+                && model.rod_half_length >= 0.0)
+        {
+            return Err(GpuError::Scene(
+                "rod radius and inertia must be > 0, half-length >= 0".into(),
+            ));
         }
         if n == 0 || n > u32::MAX as usize / 2 {
             return Err(GpuError::Scene(format!(
