@@ -1,4 +1,4 @@
-// Cell list, pass 1 of 5: zero the per-cell counters. One thread per cell.
+// Cell list, pass 1 of 7: zero the per-cell counters. One thread per cell.
 // Twin: `twin::cell_clear`.
 @compute @workgroup_size(WG)
 fn cell_clear(@builtin(global_invocation_id) gid: vec3<u32>) {

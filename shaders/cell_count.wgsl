@@ -1,4 +1,4 @@
-// Cell list, pass 2 of 5: each particle finds its cell and counts itself in with an atomic
+// Cell list, pass 2 of 7: each particle finds its cell and counts itself in with an atomic
 // add (the counts do not depend on the order). Twin: `twin::cell_count`.
 @compute @workgroup_size(WG)
 fn cell_count(@builtin(global_invocation_id) gid: vec3<u32>) {

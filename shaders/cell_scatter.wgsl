@@ -1,4 +1,4 @@
-// Cell list, pass 4 of 5: each particle takes a slot of its cell with an atomic add on the
+// Cell list, pass 6 of 7: each particle takes a slot of its cell with an atomic add on the
 // cursor. The order within a cell depends on thread timing; `cell_sort` fixes it.
 // Twin: `twin::cell_scatter`.
 @compute @workgroup_size(WG)

@@ -1,4 +1,4 @@
-// Cell list, pass 5 of 5: insertion sort of each cell's particle indices, so that the
+// Cell list, pass 7 of 7: insertion sort of each cell's particle indices, so that the
 // force gather sums partners in a fixed order and a run is reproducible bit for bit.
 // Cells hold a handful of particles in a dilute gas. One thread per cell.
 // Twin: `twin::cell_sort`.

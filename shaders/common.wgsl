@@ -12,7 +12,8 @@ override HAS_RODS: bool = true;
 
 // Threads per workgroup of the per-particle and per-cell kernels.
 const WG: u32 = 64u;
-// Threads of the single workgroup of `cell_scan` and of each `sums` workgroup.
+// Cells per `cell_scan` workgroup (= its threads), threads of the single `cell_scan_blocks`
+// workgroup, and threads of each `sums` workgroup.
 const WG_SCAN: u32 = 256u;
 const WG_SUMS: u32 = 256u;
 // Segments whose |u_a x u_b|^2 is below this are treated as parallel (see `closest_params`).
@@ -75,6 +76,9 @@ struct Params {
 // Per `sums` workgroup: [S mv^2 spheres, S mv^2 rods, S I w^2, max overlap],
 // [Px, Py, Pz, bitcast<f32>(contact count)].
 @group(0) @binding(12) var<storage, read_write> partials: array<vec4<f32>>;
+// Per block of WG_SCAN cells: its count total, then (after `cell_scan_blocks`) the
+// exclusive prefix of the totals; entry n_blocks holds N.
+@group(0) @binding(13) var<storage, read_write> block_sums: array<u32>;
 
 // One particle as the contact law sees it. Spheres have u = w = 0, half_len = 0.
 struct Body {

@@ -97,11 +97,34 @@ fn cell_parity(m: &Model, st: &State) {
         "every particle counted once"
     );
 
+    let counts = h.cell_counter.clone();
     g.run_kernels(&[Kernel::CellScan]);
-    twin::cell_scan(&p, &mut h.cell_counter, &mut h.cell_start);
+    twin::cell_scan(&p, &h.cell_counter, &mut h.cell_start, &mut h.block_sums);
     let d = g.buffers();
-    assert_eq!(d.cell_start, h.cell_start, "cell_scan: starts");
-    assert_eq!(d.cell_counter, h.cell_counter, "cell_scan: cursors");
+    assert_eq!(
+        d.cell_start[..p.n_cells as usize],
+        h.cell_start[..p.n_cells as usize],
+        "cell_scan: block-local starts"
+    );
+    assert_eq!(d.block_sums, h.block_sums, "cell_scan: block totals");
+    g.run_kernels(&[Kernel::CellScanBlocks]);
+    twin::cell_scan_blocks(&p, &mut h.block_sums);
+    assert_eq!(g.buffers().block_sums, h.block_sums, "cell_scan_blocks");
+    g.run_kernels(&[Kernel::CellScanAdd]);
+    twin::cell_scan_add(&p, &mut h.cell_counter, &mut h.cell_start, &h.block_sums);
+    let d = g.buffers();
+    assert_eq!(d.cell_start, h.cell_start, "cell_scan_add: starts");
+    assert_eq!(d.cell_counter, h.cell_counter, "cell_scan_add: cursors");
+    // Independent check: the starts are the exclusive prefix sum of the counts.
+    let mut run = 0;
+    for c in 0..p.n_cells as usize {
+        assert_eq!(d.cell_start[c], run, "start of cell {c}");
+        run += counts[c];
+    }
+    assert_eq!(
+        d.cell_start[p.n_cells as usize], p.n,
+        "cell_start[n_cells] = N"
+    );
 
     g.run_kernels(&[Kernel::CellScatter]);
     twin::cell_scatter(
@@ -586,4 +609,41 @@ fn whole_steps_match_twin() {
         sg.contacts,
         sh.contacts
     );
+}
+
+/// A large dilute sphere gas on a jittered lattice: more than 256 scan blocks, so that
+/// `cell_scan_blocks` gives each thread a run of several blocks.
+#[test]
+fn cell_list_kernels_match_twins_many_blocks() {
+    use rand::{Rng, SeedableRng};
+    let n = 30_000;
+    let b = box_side(n, 0.007);
+    let m = model(3.0, 0.9, b, Damping::ContactMass);
+    let side = (n as f64).cbrt().ceil() as usize;
+    let a = b / side as f64;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+    let mut pos = Vec::new();
+    'fill: for x in 0..side {
+        for y in 0..side {
+            for z in 0..side {
+                if pos.len() == n {
+                    break 'fill;
+                }
+                let mut j = |k: usize| (k as f64 + 0.5 + 0.3 * (rng.random::<f64>() - 0.5)) * a;
+                pos.push([j(x), j(y), j(z)]);
+            }
+        }
+    }
+    let st = State {
+        n_spheres: n,
+        pos,
+        vel: vec![[0.1, 0.0, 0.0]; n],
+        axis: vec![],
+        omega: vec![],
+    };
+    let g = gpu(&m, &st);
+    let blocks = haff::dem::gpu::scan_blocks(g.params().n_cells);
+    assert!(blocks > 256, "only {blocks} scan blocks");
+    drop(g);
+    cell_parity(&m, &st);
 }

@@ -4,7 +4,8 @@
 //!
 //! # One step
 //! `kick_drift` (half kick, drift, axis rotation) → cell list (`cell_clear`, `cell_count`,
-//! `cell_scan`, `cell_scatter`, `cell_sort`) → `forces` → `kick` (half kick). The forces of
+//! the three-phase prefix sum `cell_scan`, `cell_scan_blocks`, `cell_scan_add`,
+//! `cell_scatter`, `cell_sort`) → `forces` → `kick` (half kick). The forces of
 //! the current positions are always held on the GPU: [`GpuSystem::new`] and
 //! [`GpuSystem::upload`] evaluate them, so a step starts with a valid half kick.
 //!
@@ -372,6 +373,9 @@ pub struct Buffers {
     pub particle_cell: Vec<u32>,
     /// 12: `sums` workgroup partials (2 per workgroup).
     pub partials: Vec<[f32; 4]>,
+    /// 13: per block of `WG_SCAN` cells: count totals, then their exclusive prefix
+    /// (`n_blocks + 1` entries).
+    pub block_sums: Vec<u32>,
 }
 
 impl Buffers {
@@ -399,14 +403,20 @@ impl Buffers {
             cell_particles: vec![0; n],
             particle_cell: vec![0; n],
             partials: vec![[0.0; 4]; 2 * sums_workgroups(params.n) as usize],
+            block_sums: vec![0; scan_blocks(params.n_cells) as usize + 1],
         }
     }
 }
 
 /// Threads per workgroup of the per-particle and per-cell kernels (`WG` in WGSL).
 pub const WG: u32 = 64;
-/// Threads of `cell_scan`'s single workgroup (`WG_SCAN`).
+/// Cells per `cell_scan` workgroup, threads of `cell_scan_blocks` (`WG_SCAN`).
 pub const WG_SCAN: u32 = 256;
+
+/// Number of `cell_scan` blocks for `n_cells` cells.
+pub fn scan_blocks(n_cells: u32) -> u32 {
+    n_cells.div_ceil(WG_SCAN)
+}
 /// Threads per `sums` workgroup (`WG_SUMS`).
 pub const WG_SUMS: u32 = 256;
 
@@ -426,6 +436,10 @@ pub enum Kernel {
     CellCount,
     /// `shaders/cell_scan.wgsl`.
     CellScan,
+    /// `shaders/cell_scan_blocks.wgsl`.
+    CellScanBlocks,
+    /// `shaders/cell_scan_add.wgsl`.
+    CellScanAdd,
     /// `shaders/cell_scatter.wgsl`.
     CellScatter,
     /// `shaders/cell_sort.wgsl`.
@@ -451,11 +465,13 @@ macro_rules! kernel_source {
 
 impl Kernel {
     /// Every kernel.
-    pub const ALL: [Kernel; 10] = [
+    pub const ALL: [Kernel; 12] = [
         Kernel::KickDrift,
         Kernel::CellClear,
         Kernel::CellCount,
         Kernel::CellScan,
+        Kernel::CellScanBlocks,
+        Kernel::CellScanAdd,
         Kernel::CellScatter,
         Kernel::CellSort,
         Kernel::Forces,
@@ -471,6 +487,8 @@ impl Kernel {
             Kernel::CellClear => "cell_clear",
             Kernel::CellCount => "cell_count",
             Kernel::CellScan => "cell_scan",
+            Kernel::CellScanBlocks => "cell_scan_blocks",
+            Kernel::CellScanAdd => "cell_scan_add",
             Kernel::CellScatter => "cell_scatter",
             Kernel::CellSort => "cell_sort",
             Kernel::Forces => "forces",
@@ -487,6 +505,8 @@ impl Kernel {
             Kernel::CellClear => kernel_source!("cell_clear.wgsl"),
             Kernel::CellCount => kernel_source!("cell_count.wgsl"),
             Kernel::CellScan => kernel_source!("cell_scan.wgsl"),
+            Kernel::CellScanBlocks => kernel_source!("cell_scan_blocks.wgsl"),
+            Kernel::CellScanAdd => kernel_source!("cell_scan_add.wgsl"),
             Kernel::CellScatter => kernel_source!("cell_scatter.wgsl"),
             Kernel::CellSort => kernel_source!("cell_sort.wgsl"),
             Kernel::Forces => kernel_source!("forces.wgsl"),
@@ -499,8 +519,9 @@ impl Kernel {
     /// Workgroups of one dispatch.
     fn workgroups(self, p: &Params) -> u32 {
         match self {
-            Kernel::CellClear | Kernel::CellSort => p.n_cells.div_ceil(WG),
-            Kernel::CellScan => 1,
+            Kernel::CellClear | Kernel::CellSort | Kernel::CellScanAdd => p.n_cells.div_ceil(WG),
+            Kernel::CellScan => scan_blocks(p.n_cells),
+            Kernel::CellScanBlocks => 1,
             Kernel::Sums => sums_workgroups(p.n),
             _ => p.n.div_ceil(WG),
         }
@@ -557,7 +578,8 @@ mod slot {
     pub const CELL_PARTICLES: usize = 9;
     pub const PARTICLE_CELL: usize = 10;
     pub const PARTIALS: usize = 11;
-    pub const COUNT: usize = 12;
+    pub const BLOCK_SUMS: usize = 12;
+    pub const COUNT: usize = 13;
 }
 
 /// Steps per command buffer in [`GpuSystem::step`] (bounds the encoder's size).
@@ -762,11 +784,13 @@ impl GpuSystem {
 
     /// Advances `n_steps` velocity-Verlet steps (model contract of [`crate::dem`]).
     pub fn step(&mut self, n_steps: u32) {
-        const STEP: [Kernel; 8] = [
+        const STEP: [Kernel; 10] = [
             Kernel::KickDrift,
             Kernel::CellClear,
             Kernel::CellCount,
             Kernel::CellScan,
+            Kernel::CellScanBlocks,
+            Kernel::CellScanAdd,
             Kernel::CellScatter,
             Kernel::CellSort,
             Kernel::Forces,
@@ -847,6 +871,8 @@ impl GpuSystem {
             Kernel::CellClear,
             Kernel::CellCount,
             Kernel::CellScan,
+            Kernel::CellScanBlocks,
+            Kernel::CellScanAdd,
             Kernel::CellScatter,
             Kernel::CellSort,
             Kernel::Forces,
@@ -896,6 +922,7 @@ impl GpuSystem {
             cell_particles: self.read(slot::CELL_PARTICLES),
             particle_cell: self.read(slot::PARTICLE_CELL),
             partials: self.read(slot::PARTIALS),
+            block_sums: self.read(slot::BLOCK_SUMS),
         }
     }
 
@@ -915,6 +942,7 @@ impl GpuSystem {
             bytemuck::cast_slice(&b.cell_particles),
             bytemuck::cast_slice(&b.particle_cell),
             bytemuck::cast_slice(&b.partials),
+            bytemuck::cast_slice(&b.block_sums),
         ];
         for (k, bytes) in parts.iter().enumerate() {
             let buf = &self.buffers.storage[k];
@@ -1043,6 +1071,7 @@ fn create_buffers(device: &wgpu::Device, params: &Params, host: &Buffers) -> Gpu
         init("cell_particles", bytemuck::cast_slice(&host.cell_particles)),
         init("particle_cell", bytemuck::cast_slice(&host.particle_cell)),
         init("partials", bytemuck::cast_slice(&host.partials)),
+        init("block_sums", bytemuck::cast_slice(&host.block_sums)),
     ];
     GpuBuffers {
         params: params_buf,

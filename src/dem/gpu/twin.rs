@@ -111,24 +111,50 @@ pub fn cell_count(
     }
 }
 
-/// Twin of `cell_scan`: exclusive prefix sum into `cell_start` (`cell_start[n_cells] = N`),
-/// counters reset to the starts. Same blocking as the kernel (integer, so the blocking
-/// cannot change the result; kept for a faithful twin).
-pub fn cell_scan(p: &Params, cell_counter: &mut [u32], cell_start: &mut [u32]) {
-    let n_cells = p.n_cells;
-    let chunk = n_cells.div_ceil(WG_SCAN);
-    let mut run = 0u32;
-    for t in 0..WG_SCAN {
-        let begin = (t * chunk).min(n_cells);
-        let end = (begin + chunk).min(n_cells);
-        for c in begin as usize..end as usize {
-            let k = cell_counter[c];
+/// Twin of `cell_scan` (prefix sum, phase 1): per block of `WG_SCAN` cells, the
+/// block-local exclusive prefix of the counts into `cell_start`, the block total into
+/// `block_sums`.
+pub fn cell_scan(p: &Params, cell_counter: &[u32], cell_start: &mut [u32], block_sums: &mut [u32]) {
+    let n_cells = p.n_cells as usize;
+    let w = WG_SCAN as usize;
+    for (blk, sum) in block_sums.iter_mut().take(n_cells.div_ceil(w)).enumerate() {
+        let mut run = 0u32;
+        for c in blk * w..((blk + 1) * w).min(n_cells) {
             cell_start[c] = run;
-            cell_counter[c] = run;
-            run += k;
+            run += cell_counter[c];
         }
+        *sum = run;
     }
-    cell_start[n_cells as usize] = run;
+}
+
+/// Twin of `cell_scan_blocks` (phase 2): exclusive prefix of the block totals in place,
+/// `block_sums[n_blocks] = N`.
+pub fn cell_scan_blocks(p: &Params, block_sums: &mut [u32]) {
+    let n_blocks = p.n_cells.div_ceil(WG_SCAN) as usize;
+    let mut run = 0u32;
+    for b in block_sums.iter_mut().take(n_blocks) {
+        let k = *b;
+        *b = run;
+        run += k;
+    }
+    block_sums[n_blocks] = run;
+}
+
+/// Twin of `cell_scan_add` (phase 3): block offsets added to the starts, cursors set to
+/// the starts, `cell_start[n_cells] = N`.
+pub fn cell_scan_add(
+    p: &Params,
+    cell_counter: &mut [u32],
+    cell_start: &mut [u32],
+    block_sums: &[u32],
+) {
+    let n_cells = p.n_cells as usize;
+    for c in 0..n_cells {
+        let start = cell_start[c] + block_sums[c / WG_SCAN as usize];
+        cell_start[c] = start;
+        cell_counter[c] = start;
+    }
+    cell_start[n_cells] = block_sums[n_cells.div_ceil(WG_SCAN as usize)];
 }
 
 /// Twin of `cell_scatter`: each particle, in ascending order, takes the next slot of its
@@ -492,11 +518,13 @@ pub fn sums(
     }
 }
 
-/// The whole cell-list build (`cell_clear` … `cell_sort`) on host buffers.
+/// The whole cell-list build (`cell_clear` … `cell_sort`, seven kernels) on host buffers.
 pub fn build_cells(p: &Params, b: &mut super::Buffers) {
     cell_clear(p, &mut b.cell_counter);
     cell_count(p, &b.pos, &mut b.cell_counter, &mut b.particle_cell);
-    cell_scan(p, &mut b.cell_counter, &mut b.cell_start);
+    cell_scan(p, &b.cell_counter, &mut b.cell_start, &mut b.block_sums);
+    cell_scan_blocks(p, &mut b.block_sums);
+    cell_scan_add(p, &mut b.cell_counter, &mut b.cell_start, &b.block_sums);
     cell_scatter(
         p,
         &mut b.cell_counter,
