@@ -117,9 +117,9 @@ fn cell_parity(m: &Model, st: &State) {
     assert_eq!(d.cell_counter, h.cell_counter, "cell_scan_add: cursors");
     // Independent check: the starts are the exclusive prefix sum of the counts.
     let mut run = 0;
-    for c in 0..p.n_cells as usize {
+    for (c, k) in counts.iter().enumerate() {
         assert_eq!(d.cell_start[c], run, "start of cell {c}");
-        run += counts[c];
+        run += k;
     }
     assert_eq!(
         d.cell_start[p.n_cells as usize], p.n,
