@@ -1,0 +1,538 @@
+//! `GpuSystem`: the device, the pipelines, the buffers, and the host side of each call.
+
+use super::kernels::{Kernel, WG};
+use super::layout::{Buffers, FlatState};
+use super::params::Params;
+use super::{GpuError, one_line};
+use crate::dem::state::{Model, State, Sums};
+use bytemuck::Pod;
+
+/// Which specialisation of the kernels a system runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pipeline {
+    /// `HAS_RODS = false`, rod buffers are dummies (β = 0).
+    SpheresOnly,
+    /// `HAS_RODS = true`.
+    Mixture,
+}
+
+/// The GPU buffers, in binding order.
+struct GpuBuffers {
+    params: wgpu::Buffer,
+    storage: Vec<wgpu::Buffer>,
+}
+
+/// Index of each storage buffer in [`GpuBuffers::storage`] (binding − 1).
+mod slot {
+    pub const POS: usize = 0;
+    pub const VEL: usize = 1;
+    pub const FORCE: usize = 2;
+    pub const AXIS: usize = 3;
+    pub const OMEGA: usize = 4;
+    pub const TORQUE: usize = 5;
+    pub const CONTACT_COUNT: usize = 6;
+    pub const CELL_COUNT: usize = 7;
+    pub const CELL_START: usize = 8;
+    pub const CELL_PARTICLES: usize = 9;
+    pub const PARTICLE_CELL: usize = 10;
+    pub const PARTIALS: usize = 11;
+    pub const BLOCK_SUMS: usize = 12;
+    pub const COUNT: usize = 13;
+}
+
+/// Steps per command buffer in [`GpuSystem::step`] (bounds the encoder's size).
+const STEPS_PER_SUBMIT: u32 = 64;
+
+/// A DEM system living on the GPU: buffers, pipelines and the contract's parameters.
+pub struct GpuSystem {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: String,
+    params: Params,
+    pipeline: Pipeline,
+    pipelines: Vec<(Kernel, wgpu::ComputePipeline)>,
+    bind_group: wgpu::BindGroup,
+    buffers: GpuBuffers,
+    n_spheres: usize,
+    box_len: f64,
+}
+
+impl GpuSystem {
+    /// Sets up the first Vulkan adapter (a real GPU when there is one, else Mesa's
+    /// software driver), compiles the kernels, uploads `state` and evaluates its forces.
+    pub fn new(model: &Model, state: &State) -> Result<Self, GpuError> {
+        check_state(state)?;
+        let params = Params::new(model, state.n_spheres, state.n_rods())?;
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::VULKAN;
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|_| GpuError::NoAdapter)?;
+        let ai = adapter.get_info();
+        let info = format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            ai.name, ai.device_type, ai.backend, ai.driver, ai.driver_info
+        );
+        let limits = adapter.limits();
+        let need_buffers = slot::COUNT as u64;
+        if (limits.max_storage_buffers_per_shader_stage as u64) < need_buffers {
+            return Err(GpuError::Limits {
+                adapter: info,
+                what: "max_storage_buffers_per_shader_stage",
+                have: limits.max_storage_buffers_per_shader_stage as u64,
+                need: need_buffers,
+            });
+        }
+        let largest = 16 * (params.n as u64).max(params.n_cells as u64 + 1);
+        if (limits.max_storage_buffer_binding_size as u64) < largest {
+            return Err(GpuError::Limits {
+                adapter: info,
+                what: "max_storage_buffer_binding_size",
+                have: limits.max_storage_buffer_binding_size as u64,
+                need: largest,
+            });
+        }
+        let groups = params.n.div_ceil(WG).max(params.n_cells.div_ceil(WG));
+        if groups > limits.max_compute_workgroups_per_dimension {
+            return Err(GpuError::Limits {
+                adapter: info,
+                what: "max_compute_workgroups_per_dimension",
+                have: limits.max_compute_workgroups_per_dimension as u64,
+                need: groups as u64,
+            });
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("haff-dem"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::Device {
+            adapter: info.clone(),
+            message: one_line(&e.to_string()),
+        })?;
+
+        let pipeline = if params.n_rods == 0 {
+            Pipeline::SpheresOnly
+        } else {
+            Pipeline::Mixture
+        };
+        let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = (0..=slot::COUNT as u32)
+            .map(|b| wgpu::BindGroupLayoutEntry {
+                binding: b,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: if b == 0 {
+                        wgpu::BufferBindingType::Uniform
+                    } else {
+                        wgpu::BufferBindingType::Storage { read_only: false }
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("dem-bindings"),
+            entries: &layout_entries,
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("dem-layout"),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let has_rods = if pipeline == Pipeline::Mixture {
+            1.0
+        } else {
+            0.0
+        };
+        let constants = [("HAS_RODS", has_rods)];
+        let mut pipelines = Vec::new();
+        for kernel in Kernel::ALL {
+            let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(kernel.name()),
+                source: wgpu::ShaderSource::Wgsl(kernel.source().into()),
+            });
+            let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(kernel.name()),
+                layout: Some(&layout),
+                module: &module,
+                entry_point: Some(kernel.name()),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    zero_initialize_workgroup_memory: true,
+                },
+                cache: None,
+            });
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Shader {
+                    kernel: kernel.name(),
+                    message: one_line(&e.to_string()),
+                });
+            }
+            pipelines.push((kernel, p));
+        }
+
+        let flat = FlatState::from_state(state, model.box_len);
+        let host = Buffers::new(&params, &flat);
+        let buffers = create_buffers(&device, &params, &host);
+        let entries: Vec<wgpu::BindGroupEntry> = std::iter::once(wgpu::BindGroupEntry {
+            binding: 0,
+            resource: buffers.params.as_entire_binding(),
+        })
+        .chain(
+            buffers
+                .storage
+                .iter()
+                .enumerate()
+                .map(|(k, b)| wgpu::BindGroupEntry {
+                    binding: k as u32 + 1,
+                    resource: b.as_entire_binding(),
+                }),
+        )
+        .collect();
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("dem-bind-group"),
+            layout: &bgl,
+            entries: &entries,
+        });
+        let mut sys = GpuSystem {
+            device,
+            queue,
+            info,
+            params,
+            pipeline,
+            pipelines,
+            bind_group,
+            buffers,
+            n_spheres: state.n_spheres,
+            box_len: model.box_len,
+        };
+        sys.refresh_forces();
+        Ok(sys)
+    }
+
+    /// Name, type, backend and driver of the adapter in use.
+    pub fn adapter_info(&self) -> String {
+        self.info.clone()
+    }
+
+    /// Which kernel specialisation runs (sphere-only for a scene without rods).
+    pub fn pipeline(&self) -> Pipeline {
+        self.pipeline
+    }
+
+    /// The kernels' uniform parameters.
+    pub fn params(&self) -> Params {
+        self.params
+    }
+
+    /// Size in bytes of the rod buffers (axis, omega, torque): 16 (one dummy `vec4`) in a
+    /// sphere-only scene.
+    pub fn rod_buffer_bytes(&self) -> u64 {
+        self.buffers.storage[slot::AXIS].size()
+    }
+
+    /// Advances `n_steps` velocity-Verlet steps (model contract of [`crate::dem`]).
+    pub fn step(&mut self, n_steps: u32) {
+        const STEP: [Kernel; 10] = [
+            Kernel::KickDrift,
+            Kernel::CellClear,
+            Kernel::CellCount,
+            Kernel::CellScan,
+            Kernel::CellScanBlocks,
+            Kernel::CellScanAdd,
+            Kernel::CellScatter,
+            Kernel::CellSort,
+            Kernel::Forces,
+            Kernel::Kick,
+        ];
+        let mut left = n_steps;
+        while left > 0 {
+            let now = left.min(STEPS_PER_SUBMIT);
+            let seq: Vec<Kernel> = (0..now).flat_map(|_| STEP).collect();
+            self.run_kernels(&seq);
+            left -= now;
+        }
+    }
+
+    /// Raw sums of the current state (reduced on the GPU in f32 per workgroup of 256
+    /// particles, partials added here in f64 in workgroup order).
+    pub fn sums(&mut self) -> Sums {
+        self.run_kernels(&[Kernel::Sums]);
+        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS);
+        sums_from_partials(&partials)
+    }
+
+    /// Multiplies every `v` and `ω` by `c` on the GPU. The stored forces are left as they
+    /// are (the next half kick uses them, as after any step).
+    pub fn rescale(&mut self, c: f64) {
+        self.params.scale = c as f32;
+        self.queue
+            .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
+        self.run_kernels(&[Kernel::Rescale]);
+    }
+
+    /// The current state in f64 (centres `hi + lo`).
+    pub fn download(&mut self) -> State {
+        let nr = self.params.n_rods as usize;
+        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS);
+        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA);
+        axis.truncate(nr);
+        omega.truncate(nr);
+        FlatState {
+            n_spheres: self.n_spheres,
+            pos: self.read(slot::POS),
+            vel: self.read(slot::VEL),
+            axis,
+            omega,
+        }
+        .to_state(self.box_len)
+    }
+
+    /// Replaces the state (same `N_S` and `N_R` as at construction; panics otherwise, a
+    /// caller's bug) and evaluates its forces.
+    pub fn upload(&mut self, state: &State) {
+        assert!(
+            state.n_spheres as u32 == self.params.n_spheres
+                && state.n_rods() as u32 == self.params.n_rods,
+            "GpuSystem::upload: particle counts differ from the system's"
+        );
+        let flat = FlatState::from_state(state, self.box_len);
+        let w = |s: usize, d: &[[f32; 4]]| {
+            self.queue
+                .write_buffer(&self.buffers.storage[s], 0, bytemuck::cast_slice(d))
+        };
+        self.queue.write_buffer(
+            &self.buffers.storage[slot::POS],
+            0,
+            bytemuck::cast_slice(&flat.pos),
+        );
+        w(slot::VEL, &flat.vel);
+        if !flat.axis.is_empty() {
+            w(slot::AXIS, &flat.axis);
+            w(slot::OMEGA, &flat.omega);
+        }
+        self.refresh_forces();
+    }
+
+    /// Rebuilds the cell list and evaluates the forces of the current positions.
+    fn refresh_forces(&mut self) {
+        self.run_kernels(&[
+            Kernel::CellClear,
+            Kernel::CellCount,
+            Kernel::CellScan,
+            Kernel::CellScanBlocks,
+            Kernel::CellScanAdd,
+            Kernel::CellScatter,
+            Kernel::CellSort,
+            Kernel::Forces,
+        ]);
+    }
+
+    /// Runs the given kernels in order, in one compute pass and one submission, and waits.
+    /// For the per-kernel parity tests.
+    pub fn run_kernels(&mut self, kernels: &[Kernel]) {
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dem") });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("dem"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            for &k in kernels {
+                let p = &self
+                    .pipelines
+                    .iter()
+                    .find(|(kk, _)| *kk == k)
+                    .expect("every kernel has a pipeline")
+                    .1;
+                pass.set_pipeline(p);
+                pass.dispatch_workgroups(k.workgroups(&self.params), 1, 1);
+            }
+        }
+        self.queue.submit(Some(enc.finish()));
+        // A lost device surfaces at the next readback; nothing to do here.
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+
+    /// Host copies of every storage buffer (for the parity tests).
+    pub fn buffers(&mut self) -> Buffers {
+        Buffers {
+            pos: self.read(slot::POS),
+            vel: self.read(slot::VEL),
+            force: self.read(slot::FORCE),
+            axis: self.read(slot::AXIS),
+            omega: self.read(slot::OMEGA),
+            torque: self.read(slot::TORQUE),
+            contact_count: self.read(slot::CONTACT_COUNT),
+            cell_counter: self.read(slot::CELL_COUNT),
+            cell_start: self.read(slot::CELL_START),
+            cell_particles: self.read(slot::CELL_PARTICLES),
+            particle_cell: self.read(slot::PARTICLE_CELL),
+            partials: self.read(slot::PARTIALS),
+            block_sums: self.read(slot::BLOCK_SUMS),
+        }
+    }
+
+    /// Overwrites every storage buffer with `b` (same sizes as [`GpuSystem::buffers`]
+    /// returns; panics otherwise). For the parity tests.
+    pub fn set_buffers(&mut self, b: &Buffers) {
+        let parts: [&[u8]; slot::COUNT] = [
+            bytemuck::cast_slice(&b.pos),
+            bytemuck::cast_slice(&b.vel),
+            bytemuck::cast_slice(&b.force),
+            bytemuck::cast_slice(&b.axis),
+            bytemuck::cast_slice(&b.omega),
+            bytemuck::cast_slice(&b.torque),
+            bytemuck::cast_slice(&b.contact_count),
+            bytemuck::cast_slice(&b.cell_counter),
+            bytemuck::cast_slice(&b.cell_start),
+            bytemuck::cast_slice(&b.cell_particles),
+            bytemuck::cast_slice(&b.particle_cell),
+            bytemuck::cast_slice(&b.partials),
+            bytemuck::cast_slice(&b.block_sums),
+        ];
+        for (k, bytes) in parts.iter().enumerate() {
+            let buf = &self.buffers.storage[k];
+            assert_eq!(
+                bytes.len() as u64,
+                buf.size(),
+                "GpuSystem::set_buffers: buffer {k} has the wrong size"
+            );
+            self.queue.write_buffer(buf, 0, bytes);
+        }
+        self.queue.submit(None);
+    }
+
+    /// Sets the velocity factor used by the next `Rescale` kernel (for the parity tests).
+    pub fn set_scale(&mut self, c: f32) {
+        self.params.scale = c;
+        self.queue
+            .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
+    }
+
+    /// Copies storage buffer `s` back to the host.
+    fn read<T: Pod>(&self, s: usize) -> Vec<T> {
+        let src = &self.buffers.storage[s];
+        let size = src.size();
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
+        enc.copy_buffer_to_buffer(src, 0, &staging, 0, size);
+        self.queue.submit(Some(enc.finish()));
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        match rx.recv() {
+            Ok(Ok(())) => {}
+            other => panic!(
+                "{}",
+                GpuError::Readback(format!("mapping failed: {other:?}"))
+            ),
+        }
+        let out = {
+            let view = slice
+                .get_mapped_range()
+                .expect("mapped range of a mapped buffer");
+            bytemuck::cast_slice::<u8, T>(&view).to_vec()
+        };
+        staging.unmap();
+        out
+    }
+}
+
+/// Adds the `sums` workgroup partials in f64, in workgroup order (the host half of the
+/// reduction; see `shaders/sums.wgsl`).
+pub fn sums_from_partials(partials: &[[f32; 4]]) -> Sums {
+    let mut s = Sums::default();
+    for pair in partials.chunks_exact(2) {
+        let (a, b) = (pair[0], pair[1]);
+        s.sphere_mv2 += a[0] as f64;
+        s.rod_mv2 += a[1] as f64;
+        s.rod_iw2 += a[2] as f64;
+        s.max_overlap = s.max_overlap.max(a[3] as f64);
+        for (p, bk) in s.momentum.iter_mut().zip(&b[..3]) {
+            *p += *bk as f64;
+        }
+        s.contacts += b[3].to_bits() as u64;
+    }
+    s
+}
+
+/// Checks the shapes of a state.
+fn check_state(state: &State) -> Result<(), GpuError> {
+    let n = state.len();
+    if state.vel.len() != n
+        || state.n_spheres > n
+        || state.axis.len() != n - state.n_spheres
+        || state.omega.len() != state.axis.len()
+    {
+        return Err(GpuError::Scene(format!(
+            "state arrays disagree: {} centres, {} velocities, {} spheres, {} axes, {} angular velocities",
+            n,
+            state.vel.len(),
+            state.n_spheres,
+            state.axis.len(),
+            state.omega.len()
+        )));
+    }
+    Ok(())
+}
+
+fn create_buffers(device: &wgpu::Device, params: &Params, host: &Buffers) -> GpuBuffers {
+    use wgpu::util::DeviceExt;
+    let params_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("params"),
+        contents: bytemuck::bytes_of(params),
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    });
+    let usage =
+        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+    let init = |label: &str, bytes: &[u8]| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage,
+        })
+    };
+    let storage = vec![
+        init("pos", bytemuck::cast_slice(&host.pos)),
+        init("vel", bytemuck::cast_slice(&host.vel)),
+        init("force", bytemuck::cast_slice(&host.force)),
+        init("axis", bytemuck::cast_slice(&host.axis)),
+        init("omega", bytemuck::cast_slice(&host.omega)),
+        init("torque", bytemuck::cast_slice(&host.torque)),
+        init("contact_count", bytemuck::cast_slice(&host.contact_count)),
+        init("cell_counter", bytemuck::cast_slice(&host.cell_counter)),
+        init("cell_start", bytemuck::cast_slice(&host.cell_start)),
+        init("cell_particles", bytemuck::cast_slice(&host.cell_particles)),
+        init("particle_cell", bytemuck::cast_slice(&host.particle_cell)),
+        init("partials", bytemuck::cast_slice(&host.partials)),
+        init("block_sums", bytemuck::cast_slice(&host.block_sums)),
+    ];
+    GpuBuffers {
+        params: params_buf,
+        storage,
+    }
+}
