@@ -361,6 +361,10 @@ fn sphere_only_pipeline_for_beta_zero() {
     let m = model(3.0, 0.9, b, Damping::ContactMass);
     let st = gas(200, 0.0, &m, 71, 0.0);
     let mut g = gpu(&m, &st);
+    // The probe names the adapter the system uses.
+    let probe = haff::dem::gpu::probe_adapter().expect("adapter");
+    assert_eq!(probe.description, g.adapter_info());
+    assert_eq!(probe.software, g.is_software_adapter());
     assert_eq!(g.pipeline(), Pipeline::SpheresOnly);
     assert_eq!(g.rod_buffer_bytes(), 16);
     g.step(10);

@@ -55,6 +55,7 @@ pub struct GpuSystem {
     buffers: GpuBuffers,
     n_spheres: usize,
     box_len: f64,
+    software: bool,
 }
 
 impl GpuSystem {
@@ -63,21 +64,8 @@ impl GpuSystem {
     pub fn new(model: &Model, state: &State) -> Result<Self, GpuError> {
         check_state(state)?;
         let params = Params::new(model, state.n_spheres, state.n_rods())?;
-        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
-        desc.backends = wgpu::Backends::VULKAN;
-        let instance = wgpu::Instance::new(desc);
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .map_err(|_| GpuError::NoAdapter)?;
-        let ai = adapter.get_info();
-        let info = format!(
-            "{} ({:?}, {:?}, driver {} {})",
-            ai.name, ai.device_type, ai.backend, ai.driver, ai.driver_info
-        );
+        let (adapter, probe) = request_adapter()?;
+        let info = probe.description.clone();
         let limits = adapter.limits();
         let need_buffers = slot::COUNT as u64;
         if (limits.max_storage_buffers_per_shader_stage as u64) < need_buffers {
@@ -214,6 +202,7 @@ impl GpuSystem {
             buffers,
             n_spheres: state.n_spheres,
             box_len: model.box_len,
+            software: probe.software,
         };
         sys.refresh_forces();
         Ok(sys)
@@ -222,6 +211,11 @@ impl GpuSystem {
     /// Name, type, backend and driver of the adapter in use.
     pub fn adapter_info(&self) -> String {
         self.info.clone()
+    }
+
+    /// True when the adapter is a software driver (device type `Cpu`, e.g. lavapipe).
+    pub fn is_software_adapter(&self) -> bool {
+        self.software
     }
 
     /// Which kernel specialisation runs (sphere-only for a scene without rods).
@@ -460,6 +454,48 @@ impl GpuSystem {
         staging.unmap();
         out
     }
+}
+
+/// What [`probe_adapter`] finds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterProbe {
+    /// Name, device type, backend and driver, as [`GpuSystem::adapter_info`] reports it.
+    pub description: String,
+    /// True for a software driver (device type `Cpu`, e.g. Mesa's lavapipe), which
+    /// `--backend auto` may prefer to skip in favour of the CPU backend.
+    pub software: bool,
+}
+
+/// The Vulkan adapter `GpuSystem::new` would use (high-performance preference), without
+/// creating a device.
+pub fn probe_adapter() -> Result<AdapterProbe, GpuError> {
+    request_adapter().map(|(_, p)| p)
+}
+
+fn request_adapter() -> Result<(wgpu::Adapter, AdapterProbe), GpuError> {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.backends = wgpu::Backends::VULKAN;
+    let instance = wgpu::Instance::new(desc);
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }))
+    .map_err(|_| GpuError::NoAdapter)?;
+    let ai = adapter.get_info();
+    let description = format!(
+        "{} ({:?}, {:?}, driver {} {})",
+        ai.name, ai.device_type, ai.backend, ai.driver, ai.driver_info
+    );
+    let software = ai.device_type == wgpu::DeviceType::Cpu;
+    Ok((
+        adapter,
+        AdapterProbe {
+            description,
+            software,
+        },
+    ))
 }
 
 /// Adds the `sums` workgroup partials in f64, in workgroup order (the host half of the
