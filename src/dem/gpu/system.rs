@@ -77,11 +77,11 @@ impl GpuSystem {
             });
         }
         let largest = 16 * (params.n as u64).max(params.n_cells as u64 + 1);
-        if (limits.max_storage_buffer_binding_size as u64) < largest {
+        if limits.max_storage_buffer_binding_size < largest {
             return Err(GpuError::Limits {
                 adapter: info,
                 what: "max_storage_buffer_binding_size",
-                have: limits.max_storage_buffer_binding_size as u64,
+                have: limits.max_storage_buffer_binding_size,
                 need: largest,
             });
         }
