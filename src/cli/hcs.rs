@@ -246,6 +246,8 @@ fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value 
         "gamma_tilde": st.gamma_tilde.value, "gamma_tilde_err": st.gamma_tilde.error,
         "gamma_tilde_o": st.gamma_tilde_o.value, "gamma_tilde_o_err": st.gamma_tilde_o.error,
         "gamma_tilde_over_gamma_o": st.gamma_tilde_over_gamma_o,
+        "gamma_tilde_over_gamma_o_err": derived_errors(st).2,
+        "t_r_over_t_err": derived_errors(st).0,
         "relaxation_rates": st.relaxation_rates, "relaxation_rates_imag": st.relaxation_rates_imag,
         "residual": st.residual, "starts": st.starts, "converged_starts": st.converged_starts,
         "method": method_statement(opts),
@@ -275,14 +277,15 @@ fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
         "  θ/T_R     = {}   (equipartition 2/3)",
         with_error(st.theta_over_t_r, st.theta_over_t_r_err)
     );
+    let (e_tr_t, e_ts_t, e_ratio) = derived_errors(st);
     let _ = writeln!(
         out,
-        "  T_R/T     = {}   (equipartition {})",
-        st.t_r_over_t,
+        "  T_R/T     = {}   (equipartition {:.12})",
+        with_error(st.t_r_over_t, e_tr_t),
         t_r_over_t_equipartition(st.beta)
     );
-    if let Some(ts) = st.t_s_over_t {
-        let _ = writeln!(out, "  T_S/T     = {ts}");
+    if let (Some(ts), Some(e)) = (st.t_s_over_t, e_ts_t) {
+        let _ = writeln!(out, "  T_S/T     = {}", with_error(ts, e));
     }
     let _ = writeln!(
         out,
@@ -299,7 +302,7 @@ fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
         "  Γ̃_o       = {} d^2   (Eq. 15, equipartition)",
         with_error(st.gamma_tilde_o.value, st.gamma_tilde_o.error)
     );
-    let _ = writeln!(out, "  Γ̃/Γ̃_o     = {}", st.gamma_tilde_over_gamma_o);
+    let _ = writeln!(out, "  Γ̃/Γ̃_o     = {}", with_error(st.gamma_tilde_over_gamma_o, e_ratio));
     let rates: Vec<String> = st
         .relaxation_rates
         .iter()
@@ -384,4 +387,20 @@ pub fn table(opts: HcsOptions) -> crate::Result<String> {
         }
     }
     Ok(s)
+}
+
+/// Errors of the derived ratios, propagated linearly from those of `x = T_R/T_S` and
+/// `y = θ/T_R`: `T_R/T = f = 1/((1−β)/x + β(1+y))`, `∂f/∂x = f²(1−β)/x²`, `∂f/∂y = −f²β`;
+/// `T_S/T = f/x`; `Γ̃/Γ̃_o` from the relative errors of both (quadrature estimates).
+fn derived_errors(st: &CoolingState) -> (f64, Option<f64>, f64) {
+    let f = st.t_r_over_t;
+    let ey = st.theta_over_t_r_err;
+    let (dx, ex) = match (st.t_r_over_t_s, st.t_r_over_t_s_err) {
+        (Some(x), Some(e)) => ((1.0 - st.beta) / (x * x), e),
+        _ => (0.0, 0.0),
+    };
+    let e_f = f * f * (dx * ex).hypot(st.beta * ey);
+    let e_s = st.t_r_over_t_s.map(|x| (e_f / x).hypot(f * ex / (x * x)));
+    let e_ratio = st.gamma_tilde_over_gamma_o * (st.gamma_tilde.relative_error() + st.gamma_tilde_o.relative_error());
+    (e_f, e_s, e_ratio)
 }
