@@ -63,5 +63,10 @@
 //! `pos[i] = [x, y, z, 0]`, `vel[i] = [vx, vy, vz, 0]`, for rods only (index `i − N_S`):
 //! `axis[k] = [ux, uy, uz, 0]`, `omega[k] = [ωx, ωy, ωz, 0]`.
 
+pub mod backend;
+pub mod contact;
+pub mod cpu;
 pub mod gpu;
+pub mod init;
+pub mod scene;
 pub mod state;

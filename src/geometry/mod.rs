@@ -4,6 +4,7 @@
 //! Geometry knows no thermodynamics: it returns lengths, areas, lever arms and normals.
 
 pub mod excluded;
+pub mod segment;
 pub mod spherocylinder;
 
 pub use spherocylinder::Rod;

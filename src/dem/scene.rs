@@ -1,0 +1,539 @@
+//! The scene: everything that defines a DEM run (composition, shape, restitution,
+//! density, seed, stiffness tolerance, end condition, output cadence, backend), read from
+//! a TOML file and/or flags, validated, and turned into the contact [`Model`] of the
+//! contract in [`crate::dem`].
+
+use crate::dem::state::{Damping, Model};
+use crate::error::{HaffError, Result};
+use crate::geometry::Rod;
+use crate::units::{MASS, PARTICLE_VOLUME, SPHERE_RADIUS};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Which backend runs the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendChoice {
+    /// A GPU adapter when one exists, else the CPU.
+    #[default]
+    Auto,
+    /// rayon, f64.
+    Cpu,
+    /// wgpu, f32.
+    Gpu,
+}
+
+/// A DEM scene. Every field has a default; a TOML scene file may set any subset, and
+/// unknown keys are rejected. Units: `m = 1`, `d = 1`, `T(0) = 1`, time in `d √(m/T(0))`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    /// Number of particles `N`.
+    pub n: u64,
+    /// Rod fraction `β = N_R / N`, in `[0, 1]`.
+    pub beta: f64,
+    /// Rod aspect ratio `ξ ≥ 1`.
+    pub xi: f64,
+    /// Normal restitution `α ∈ (0, 1]`.
+    pub alpha: f64,
+    /// Packing fraction `η = N π d³/6 / B³`, in `(0, 0.3)`.
+    pub eta: f64,
+    /// Seed of the Xoshiro256++ stream of the initial state.
+    pub seed: u64,
+    /// Overlap tolerance `ε`: the designed largest overlap relative to the smallest
+    /// particle diameter `2 min(r, σ)`; sets the stiffness.
+    pub overlap_tol: f64,
+    /// Time steps per contact time of the stiffest contact, `t_c / Δt`.
+    pub steps_per_contact: f64,
+    /// Stop at this physical time (units `d √(m/T(0))`).
+    pub until_time: Option<f64>,
+    /// Stop at this Haff time `τ` (needs `gamma_tilde_o`).
+    pub until_tau: Option<f64>,
+    /// Stop when `T/T(0)` falls to this value.
+    pub until_temperature: Option<f64>,
+    /// Log-spaced outputs per decade of physical time (default cadence).
+    pub outputs_per_decade: u32,
+    /// Physical time of the first log-spaced output after `t = 0`.
+    pub first_output: f64,
+    /// Linearly spaced outputs every this much physical time (replaces the log cadence).
+    pub output_interval: Option<f64>,
+    /// Backend.
+    pub backend: BackendChoice,
+    /// Damping model of the dashpot.
+    pub damping: Damping,
+    /// Rescale velocities in the homogeneous cooling state (THEORY.md §7).
+    pub rescale: bool,
+    /// Cooling coefficient at equipartition `Γ̃_o` (units `d²`, THEORY.md §5) used for the
+    /// Haff time `τ`; filled in by the CLI, never computed by the simulator.
+    pub gamma_tilde_o: Option<f64>,
+    /// Verlet skin `s` of the neighbour lists (units of `d`): pairs whose surfaces are
+    /// closer than `s` are listed.
+    pub skin: f64,
+    /// Write an extended-XYZ snapshot at every `snapshot_every`-th output (0 = never).
+    pub snapshot_every: u32,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            n: 4096,
+            beta: 0.0,
+            xi: 3.0,
+            alpha: 0.9,
+            eta: 0.007,
+            seed: 1,
+            overlap_tol: 0.01,
+            steps_per_contact: 50.0,
+            until_time: None,
+            until_tau: None,
+            until_temperature: None,
+            outputs_per_decade: 10,
+            first_output: 1.0,
+            output_interval: None,
+            backend: BackendChoice::Auto,
+            damping: Damping::ContactMass,
+            rescale: true,
+            gamma_tilde_o: None,
+            skin: 0.1,
+            snapshot_every: 0,
+        }
+    }
+}
+
+/// Parse a TOML scene. Unknown keys and malformed values give a one-line error that
+/// names the key (flag `--scene`).
+pub fn parse_scene_toml(text: &str) -> Result<Scene> {
+    toml::from_str::<Scene>(text).map_err(|e| {
+        let msg = e.message().replace('\n', " ");
+        let at = e.span().map(|s| {
+            let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+            format!(" (line {line})")
+        });
+        HaffError::range(
+            "--scene",
+            format!("{msg}{}", at.unwrap_or_default()),
+            "fix the scene file key",
+        )
+    })
+}
+
+/// Largest centre–centre distance at which two particles of the scene can touch:
+/// `2σ` (SS), `σ + r + L` (RS), `2r + 2L` (RR), for the kinds present (units of `d`).
+pub fn contact_range(n_spheres: usize, n_rods: usize, rod: &Rod) -> f64 {
+    let (s, r, l) = (SPHERE_RADIUS, rod.radius, rod.half_length());
+    let mut c: f64 = 0.0;
+    if n_spheres >= 2 {
+        c = c.max(2.0 * s);
+    }
+    if n_spheres >= 1 && n_rods >= 1 {
+        c = c.max(s + r + l);
+    }
+    if n_rods >= 2 {
+        c = c.max(2.0 * (r + l));
+    }
+    c
+}
+
+impl Scene {
+    /// Number of spheres `N_S = round((1 − β) N)`.
+    pub fn n_spheres(&self) -> usize {
+        ((1.0 - self.beta) * self.n as f64).round() as usize
+    }
+
+    /// Number of rods `N_R = N − N_S`.
+    pub fn n_rods(&self) -> usize {
+        self.n as usize - self.n_spheres()
+    }
+
+    /// The rod of the scene's aspect ratio.
+    pub fn rod(&self) -> Result<Rod> {
+        Rod::new(self.xi)
+    }
+
+    /// Box side `B = (N π d³/6 / η)^{1/3}` (units of `d`).
+    pub fn box_len(&self) -> f64 {
+        (self.n as f64 * PARTICLE_VOLUME / self.eta).cbrt()
+    }
+
+    /// Number density `n = N / B³ = 6η/π` (units of `d⁻³`).
+    pub fn number_density(&self) -> f64 {
+        self.eta / PARTICLE_VOLUME
+    }
+
+    /// Check every field; the error names the flag and scene key and the allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let fin = |x: f64| x.is_finite();
+        if !(fin(self.beta) && (0.0..=1.0).contains(&self.beta)) {
+            return Err(HaffError::range(
+                "--beta (beta)",
+                self.beta,
+                "the rod fraction must be in [0, 1]",
+            ));
+        }
+        if !(fin(self.xi) && self.xi >= 1.0) {
+            return Err(HaffError::range(
+                "--xi (xi)",
+                self.xi,
+                "the aspect ratio must be a finite number >= 1",
+            ));
+        }
+        if !(fin(self.alpha) && self.alpha > 0.0 && self.alpha <= 1.0) {
+            return Err(HaffError::range(
+                "--alpha (alpha)",
+                self.alpha,
+                "the restitution must be in (0, 1]",
+            ));
+        }
+        if !(fin(self.eta) && self.eta > 0.0 && self.eta < 0.3) {
+            return Err(HaffError::range(
+                "--eta (eta)",
+                self.eta,
+                "the packing fraction must be in (0, 0.3) (a dilute gas)",
+            ));
+        }
+        if !(fin(self.overlap_tol) && self.overlap_tol > 0.0 && self.overlap_tol <= 0.1) {
+            return Err(HaffError::range(
+                "--overlap-tol (overlap_tol)",
+                self.overlap_tol,
+                "must be in (0, 0.1]",
+            ));
+        }
+        if !(fin(self.steps_per_contact) && self.steps_per_contact >= 10.0) {
+            return Err(HaffError::range(
+                "--steps-per-contact (steps_per_contact)",
+                self.steps_per_contact,
+                "must be a number >= 10 (the contact must be resolved)",
+            ));
+        }
+        if !(fin(self.skin) && self.skin > 0.0 && self.skin <= 2.0) {
+            return Err(HaffError::range(
+                "--skin (skin)",
+                self.skin,
+                "the neighbour-list skin must be in (0, 2] d",
+            ));
+        }
+        if !(fin(self.first_output) && self.first_output > 0.0) {
+            return Err(HaffError::range(
+                "--first-output (first_output)",
+                self.first_output,
+                "must be a finite time > 0",
+            ));
+        }
+        if self.outputs_per_decade == 0 || self.outputs_per_decade > 1000 {
+            return Err(HaffError::range(
+                "--outputs (outputs_per_decade)",
+                self.outputs_per_decade,
+                "must be in 1..=1000",
+            ));
+        }
+        if let Some(x) = self.output_interval
+            && !(fin(x) && x > 0.0)
+        {
+            return Err(HaffError::range(
+                "--output-interval (output_interval)",
+                x,
+                "must be a finite time > 0",
+            ));
+        }
+        if let Some(g) = self.gamma_tilde_o
+            && !(fin(g) && g > 0.0)
+        {
+            return Err(HaffError::range(
+                "gamma_tilde_o",
+                g,
+                "must be a finite area > 0 (units d^2)",
+            ));
+        }
+        let ends = [self.until_time, self.until_tau, self.until_temperature];
+        for (x, flag) in ends
+            .iter()
+            .zip(["--until-time (until_time)", "--until-tau (until_tau)"])
+        {
+            if let Some(x) = *x
+                && !(fin(x) && x > 0.0)
+            {
+                return Err(HaffError::range(flag, x, "must be a finite number > 0"));
+            }
+        }
+        if let Some(x) = self.until_temperature
+            && !(fin(x) && x > 0.0 && x < 1.0)
+        {
+            return Err(HaffError::range(
+                "--until-temperature (until_temperature)",
+                x,
+                "T/T(0) must be in (0, 1)",
+            ));
+        }
+        if ends.iter().all(|e| e.is_none()) {
+            return Err(HaffError::range(
+                "--until-time/--until-tau/--until-temperature",
+                "none",
+                "give one end condition (until_time, until_tau or until_temperature)",
+            ));
+        }
+        if self.until_tau.is_some() && self.gamma_tilde_o.is_none() {
+            return Err(HaffError::range(
+                "--until-tau (until_tau)",
+                self.until_tau.unwrap_or_default(),
+                "needs gamma_tilde_o (not known for this beta and xi yet); use --until-time or --until-temperature",
+            ));
+        }
+        let (ns, nr) = (self.n_spheres(), self.n_rods());
+        if self.n < 2 || ns == 1 || nr == 1 {
+            return Err(HaffError::range(
+                "--n (n)",
+                self.n,
+                "need at least 2 particles and, for each species present, at least 2 (N_S = round((1-beta) N))",
+            ));
+        }
+        let rod = self.rod()?;
+        // The minimum image must be unique for every listed pair: B > 2 (range + skin).
+        let reach = contact_range(ns, nr, &rod) + self.skin;
+        if self.box_len() <= 2.0 * reach {
+            return Err(HaffError::range(
+                "--n (n)",
+                self.n,
+                "too few particles for the box: the box side (N pi/6/eta)^(1/3) must exceed twice the contact range plus skin",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The contact model and time step of the contract ([`crate::dem`]):
+    ///
+    /// - reference approach speed `v* = 5 √(2/3 · T_ref/m) · √(1 + 3 m L² θ/(2 I T_tr))` with
+    ///   `T_ref = T(0) = 1` and the equipartition ratio `θ/T_tr = 2/3` (so the root is
+    ///   `√(1 + m L²/I)`; 1 without rods): five standard deviations of the normal approach
+    ///   velocity `v_n` of a tip–tip contact (translation contributes variance `2T/3m`, each
+    ///   rod's rotation `L² θ/(2I)`, THEORY.md §8);
+    /// - stiffness `k = μ_max v*² / (ε · 2 min(r, σ))²`, `μ_max = m/2`: a linear spring of
+    ///   mass `μ` met at speed `v` overlaps at most `v √(μ/k)`, and `μ ≤ m/2` for every
+    ///   contact, so a contact at `v_n ≤ v*` overlaps less than `ε` of the smallest diameter;
+    /// - contact time of the stiffest contact `t_c = π / √(k/μ_min − (γ/2μ_min)²)`, with
+    ///   `1/μ_min = 2 + 2L²/I` (RR tips), `2 + L²/I` (RS) or `2` (SS) for the kinds present
+    ///   and `γ` of the chosen damping model (the undamped `π √(μ_min/k)` if that root is
+    ///   not real); `Δt = t_c / steps_per_contact`.
+    pub fn model(&self) -> Result<Model> {
+        self.validate()?;
+        let rod = self.rod()?;
+        let (ns, nr) = (self.n_spheres(), self.n_rods());
+        let l = if nr > 0 { rod.half_length() } else { 0.0 };
+        let lever = if nr > 0 {
+            1.0 + MASS * l * l / rod.inertia
+        } else {
+            1.0
+        };
+        let v_star = 5.0 * (2.0 / 3.0 / MASS).sqrt() * lever.sqrt();
+        let d_min = if nr > 0 {
+            2.0 * rod.radius.min(SPHERE_RADIUS)
+        } else {
+            2.0 * SPHERE_RADIUS
+        };
+        let mu_max = MASS / 2.0;
+        let k = mu_max * v_star * v_star / (self.overlap_tol * d_min).powi(2);
+        let mut inv_mu_max: f64 = 2.0 / MASS;
+        if nr >= 1 && ns >= 1 {
+            inv_mu_max = inv_mu_max.max(2.0 / MASS + l * l / rod.inertia);
+        }
+        if nr >= 2 {
+            inv_mu_max = inv_mu_max.max(2.0 / MASS + 2.0 * l * l / rod.inertia);
+        }
+        let mu_min = 1.0 / inv_mu_max;
+        let gamma = match self.damping {
+            Damping::ContactMass => damping_coefficient(k, mu_min, self.alpha),
+            Damping::ReducedMass => damping_coefficient(k, mu_max, self.alpha),
+        };
+        let w2 = k / mu_min - (gamma / (2.0 * mu_min)).powi(2);
+        let t_c = if w2 > 0.0 {
+            PI / w2.sqrt()
+        } else {
+            PI * (mu_min / k).sqrt()
+        };
+        Ok(Model {
+            box_len: self.box_len(),
+            sphere_radius: SPHERE_RADIUS,
+            rod_radius: rod.radius,
+            rod_half_length: rod.half_length(),
+            rod_inertia: rod.inertia,
+            stiffness: k,
+            alpha: self.alpha,
+            damping: self.damping,
+            dt: t_c / self.steps_per_contact,
+        })
+    }
+}
+
+/// Dashpot coefficient of the linear spring–dashpot with restitution `α` for a contact of
+/// effective mass `μ` and stiffness `k` (THEORY.md §7):
+/// `γ = √(4 k μ / ((π / ln(1/α))² + 1))`, `γ = 0` at `α = 1`. Units `√(m T(0))/d`.
+#[inline]
+pub fn damping_coefficient(k: f64, mu: f64, alpha: f64) -> f64 {
+    if alpha >= 1.0 {
+        return 0.0;
+    }
+    let q = PI / (1.0 / alpha).ln();
+    (4.0 * k * mu / (q * q + 1.0)).sqrt()
+}
+
+/// Restitution of a linear spring–dashpot contact of mass `μ` (THEORY.md §7), the inverse
+/// of [`damping_coefficient`]: `α = exp(−π γ / (2 μ w))`, `w = √(k/μ − (γ/2μ)²)`; 0 when
+/// overdamped.
+pub fn restitution(k: f64, mu: f64, gamma: f64) -> f64 {
+    let w2 = k / mu - (gamma / (2.0 * mu)).powi(2);
+    if w2 <= 0.0 {
+        0.0
+    } else {
+        (-PI * gamma / (2.0 * mu * w2.sqrt())).exp()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> Scene {
+        Scene {
+            until_temperature: Some(0.1),
+            ..Scene::default()
+        }
+    }
+
+    #[test]
+    fn damping_inverts_the_restitution() {
+        for &a in &[0.1, 0.5, 0.9, 0.99] {
+            let g = damping_coefficient(1e5, 0.3, a);
+            // closed form, round-off only
+            assert!((restitution(1e5, 0.3, g) - a).abs() < 1e-12);
+        }
+        assert_eq!(damping_coefficient(1e5, 0.3, 1.0), 0.0);
+    }
+
+    #[test]
+    fn sphere_scene_stiffness_and_step() {
+        let m = Scene {
+            beta: 0.0,
+            ..scene()
+        }
+        .model()
+        .unwrap();
+        // v* = 5 √(2/3), ε d = 0.01: k = 0.5 · 25 · 2/3 / 1e-4
+        let k = 0.5 * 25.0 * (2.0 / 3.0) / 1e-4;
+        assert!((m.stiffness - k).abs() < 1e-9 * k);
+        let g = damping_coefficient(k, 0.5, 0.9);
+        let tc = PI / (k / 0.5 - (g / 1.0).powi(2)).sqrt();
+        assert!((m.dt - tc / 50.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_scenes_name_their_field() {
+        let cases: Vec<(Scene, &str)> = vec![
+            (
+                Scene {
+                    eta: 0.3,
+                    ..scene()
+                },
+                "--eta",
+            ),
+            (
+                Scene {
+                    eta: 0.0,
+                    ..scene()
+                },
+                "--eta",
+            ),
+            (Scene { xi: 0.9, ..scene() }, "--xi"),
+            (
+                Scene {
+                    beta: 1.1,
+                    ..scene()
+                },
+                "--beta",
+            ),
+            (
+                Scene {
+                    beta: -0.1,
+                    ..scene()
+                },
+                "--beta",
+            ),
+            (
+                Scene {
+                    alpha: 0.0,
+                    ..scene()
+                },
+                "--alpha",
+            ),
+            (
+                Scene {
+                    alpha: 1.01,
+                    ..scene()
+                },
+                "--alpha",
+            ),
+            (
+                Scene {
+                    n: 8,
+                    eta: 0.007,
+                    ..scene()
+                },
+                "--n",
+            ),
+            (Scene { n: 1, ..scene() }, "--n"),
+            (
+                Scene {
+                    overlap_tol: 0.0,
+                    ..scene()
+                },
+                "--overlap-tol",
+            ),
+            (
+                Scene {
+                    steps_per_contact: 3.0,
+                    ..scene()
+                },
+                "--steps-per-contact",
+            ),
+            (
+                Scene {
+                    until_temperature: None,
+                    ..scene()
+                },
+                "--until-time",
+            ),
+            (
+                Scene {
+                    until_temperature: Some(2.0),
+                    ..scene()
+                },
+                "--until-temperature",
+            ),
+            (
+                Scene {
+                    until_tau: Some(1.0),
+                    ..scene()
+                },
+                "--until-tau",
+            ),
+        ];
+        for (s, flag) in cases {
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains(flag) && !e.contains('\n'), "{flag}: {e}");
+        }
+        assert!(scene().validate().is_ok());
+    }
+
+    #[test]
+    fn unknown_toml_keys_are_rejected_by_name() {
+        let e = parse_scene_toml("n = 512\nbetta = 0.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("betta") && e.contains("--scene") && !e.contains('\n'),
+            "{e}"
+        );
+        let e = parse_scene_toml("n = \"many\"\n").unwrap_err().to_string();
+        assert!(!e.contains('\n'), "{e}");
+        let s = parse_scene_toml("n = 512\nbeta = 0.5\ndamping = \"reduced-mass\"\n").unwrap();
+        assert_eq!((s.n, s.beta, s.damping), (512, 0.5, Damping::ReducedMass));
+    }
+}
