@@ -1,0 +1,286 @@
+//! Single binary collisions SS, RS, RR over many random geometries (THEORY.md §3, §7):
+//! with contact-mass damping the normal contact velocity after/before is −α, and the
+//! linear and angular momenta are conserved.
+
+use haff::dem::contact::{Body, geometry};
+use haff::dem::cpu::CpuSystem;
+use haff::dem::scene::damping_coefficient;
+use haff::dem::state::{Damping, Model, State};
+use haff::geometry::Rod;
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::f64::consts::PI;
+
+fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
+    loop {
+        let v: [f64; 3] = [
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ];
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if n > 0.1 && n < 1.0 {
+            return [v[0] / n, v[1] / n, v[2] / n];
+        }
+    }
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn perp(w: [f64; 3], u: [f64; 3]) -> [f64; 3] {
+    let p = dot(w, u);
+    [w[0] - p * u[0], w[1] - p * u[1], w[2] - p * u[2]]
+}
+
+/// Model with stiffness `k`, restitution `alpha`, and a step `t_c/spc` of the stiffest
+/// (RR tip) contact.
+fn model(rod: &Rod, alpha: f64, k: f64, spc: f64, box_len: f64) -> Model {
+    let l = rod.half_length();
+    let mu_min = 1.0 / (2.0 + 2.0 * l * l / rod.inertia);
+    let g = damping_coefficient(k, mu_min, alpha);
+    let tc = PI / (k / mu_min - (g / (2.0 * mu_min)).powi(2)).sqrt();
+    Model {
+        box_len,
+        sphere_radius: 0.5,
+        rod_radius: rod.radius,
+        rod_half_length: l,
+        rod_inertia: rod.inertia,
+        stiffness: k,
+        alpha,
+        damping: Damping::ContactMass,
+        dt: tc / spc,
+    }
+}
+
+struct Pair {
+    state: State,
+}
+
+fn bodies(m: &Model, s: &State) -> (Body, Body) {
+    let b = |i: usize| {
+        if i >= s.n_spheres {
+            let k = i - s.n_spheres;
+            Body {
+                x: s.pos[i],
+                v: s.vel[i],
+                u: s.axis[k],
+                w: s.omega[k],
+                half_len: m.rod_half_length,
+                radius: m.rod_radius,
+                rod: true,
+            }
+        } else {
+            Body {
+                x: s.pos[i],
+                v: s.vel[i],
+                u: [0.0, 0.0, 1.0],
+                w: [0.0; 3],
+                half_len: 0.0,
+                radius: m.sphere_radius,
+                rod: false,
+            }
+        }
+    };
+    (b(0), b(1))
+}
+
+/// Normal contact velocity `v_n = (v_b − v_a)·n + ω_b·a_b − ω_a·a_a` at the current
+/// closest points, and the overlap.
+fn vn(m: &Model, s: &State) -> (f64, f64) {
+    let (a, b) = bodies(m, s);
+    let g = geometry(&a, &b, m.box_len);
+    let n = g.normal;
+    let mut v = dot([b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]], n);
+    if a.rod {
+        v -= dot(a.w, cross(g.arm_a, n));
+    }
+    if b.rod {
+        v += dot(b.w, cross(g.arm_b, n));
+    }
+    (v, g.overlap)
+}
+
+fn momenta(m: &Model, s: &State) -> ([f64; 3], [f64; 3]) {
+    let mut p = [0.0; 3];
+    let mut l = [0.0; 3];
+    for i in 0..2 {
+        let xv = cross(s.pos[i], s.vel[i]);
+        for c in 0..3 {
+            p[c] += s.vel[i][c];
+            l[c] += xv[c];
+        }
+        if i >= s.n_spheres {
+            let w = s.omega[i - s.n_spheres];
+            for c in 0..3 {
+                l[c] += m.rod_inertia * w[c];
+            }
+        }
+    }
+    (p, l)
+}
+
+/// A random approaching pair just before contact: kinds by `n_spheres` (2 SS, 1 RS, 0 RR).
+fn random_pair(rng: &mut Xoshiro256PlusPlus, m: &Model, n_spheres: usize) -> Pair {
+    let c = [0.5 * m.box_len; 3];
+    loop {
+        let e = unit(rng);
+        let nr = 2 - n_spheres;
+        let axis: Vec<[f64; 3]> = (0..nr).map(|_| unit(rng)).collect();
+        let omega: Vec<[f64; 3]> = axis
+            .iter()
+            .map(|&u| {
+                perp(
+                    [
+                        rng.random_range(-2.0..2.0),
+                        rng.random_range(-2.0..2.0),
+                        rng.random_range(-2.0..2.0),
+                    ],
+                    u,
+                )
+            })
+            .collect();
+        let vrel = [
+            rng.random_range(-0.3..0.3) - e[0],
+            rng.random_range(-0.3..0.3) - e[1],
+            rng.random_range(-0.3..0.3) - e[2],
+        ];
+        let off = perp(unit(rng), e);
+        let bmag = rng.random_range(0.0..0.6);
+        let mk = |t: f64| State {
+            n_spheres,
+            pos: vec![
+                c,
+                [
+                    c[0] + t * e[0] + bmag * off[0],
+                    c[1] + t * e[1] + bmag * off[1],
+                    c[2] + t * e[2] + bmag * off[2],
+                ],
+            ],
+            vel: vec![
+                [-0.5 * vrel[0], -0.5 * vrel[1], -0.5 * vrel[2]],
+                [0.5 * vrel[0], 0.5 * vrel[1], 0.5 * vrel[2]],
+            ],
+            axis: axis.clone(),
+            omega: omega.clone(),
+        };
+        // Bisect the separation t along e at which the surfaces touch.
+        let (mut lo, mut hi) = (0.0, 4.0);
+        if vn(m, &mk(lo)).1 <= 0.0 {
+            continue;
+        }
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if vn(m, &mk(mid)).1 > 0.0 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let s = mk(hi + 1e-6);
+        let (v, d) = vn(m, &s);
+        // Approaching with a normal speed that is not grazing.
+        if d <= 0.0 && v < -0.3 {
+            return Pair { state: s };
+        }
+    }
+}
+
+/// Run one collision: returns (v_n before, v_n after, state before, state after).
+fn collide(m: &Model, p: Pair) -> Option<(f64, f64, State, State)> {
+    let mut sys = CpuSystem::new(m, &p.state, 0.05).unwrap();
+    let before = sys.state();
+    let mut last_free = vn(m, &before);
+    let mut touched = false;
+    for _ in 0..200_000 {
+        sys.step(1);
+        let s = sys.state();
+        let (v, d) = vn(m, &s);
+        if d > 0.0 {
+            touched = true;
+        } else if touched {
+            return Some((last_free.0, v, before, s));
+        } else {
+            last_free = (v, d);
+        }
+    }
+    None
+}
+
+fn check_kind(n_spheres: usize, name: &str) {
+    let rod = Rod::new(3.0).unwrap();
+    // Why 1e-3 holds. The law v_n' = −α v_n is exact for an impulsive contact with fixed
+    // lever arms. Two errors remain: (1) the closest-point velocity changes during the
+    // contact even without force, by the centripetal term ~ ω² L t_c (|ω| ≤ 3.5, L = 0.63):
+    // with k = 1e10, t_c = π√(μ/k) ≲ 3e-5 and |v_n| ≥ 0.3 this is ≤ 3e-5·12·0.63/0.3 ≈ 8e-4
+    // relative in the worst case and ~1e-4 typically; (2) the integrator: 2000 steps per
+    // contact, with the dashpot seeing the half-step velocity, give an O(Δt/t_c) = 5e-4·γ-
+    // weighted error, measured at ≤ 7e-5 for spheres (where (1) vanishes).
+    let k = 1.0e10;
+    let alpha = 0.8;
+    let m = model(&rod, alpha, k, 2000.0, 40.0);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7 + n_spheres as u64);
+    let mut worst: f64 = 0.0;
+    for trial in 0..300 {
+        let p = random_pair(&mut rng, &m, n_spheres);
+        let (vb, va, sb, sa) =
+            collide(&m, p).unwrap_or_else(|| panic!("{name} trial {trial}: no collision"));
+        let ratio = va / vb;
+        if std::env::var("DEM_DEBUG").is_ok() {
+            let (a, b) = bodies(&m, &sb);
+            let g = geometry(&a, &b, m.box_len);
+            let (a1, b1) = bodies(&m, &sa);
+            let g1 = geometry(&a1, &b1, m.box_len);
+            eprintln!(
+                "{name} {trial}: ratio {ratio:.6} u.u {:.4} s {:.3} {:.3} -> {:.3} {:.3} vb {vb:.3}",
+                dot(a.u, b.u),
+                g.s_a,
+                g.s_b,
+                g1.s_a,
+                g1.s_b
+            );
+        }
+        worst = worst.max((ratio + alpha).abs());
+        assert!(
+            (ratio + alpha).abs() < 1e-3,
+            "{name} trial {trial}: v_n after/before = {ratio}, want {}",
+            -alpha
+        );
+        let (p0, l0) = momenta(&m, &sb);
+        let (p1, l1) = momenta(&m, &sa);
+        for c in 0..3 {
+            // f64 round-off of ~1e4 kicks of size ≤ k δ Δt ~ 1e-3: ≲ 1e-12
+            assert!(
+                (p1[c] - p0[c]).abs() < 1e-11,
+                "{name}: momentum {p0:?} → {p1:?}"
+            );
+            // positions ~20 d multiply the velocity round-off
+            assert!(
+                (l1[c] - l0[c]).abs() < 1e-9,
+                "{name}: angular momentum {l0:?} → {l1:?}"
+            );
+        }
+    }
+    eprintln!("{name}: worst |v_n'/v_n + alpha| = {worst:.2e}");
+}
+
+#[test]
+fn sphere_sphere_collisions_restitute_alpha() {
+    check_kind(2, "SS");
+}
+
+#[test]
+fn rod_sphere_collisions_restitute_alpha() {
+    check_kind(1, "RS");
+}
+
+#[test]
+fn rod_rod_collisions_restitute_alpha() {
+    check_kind(0, "RR");
+}
