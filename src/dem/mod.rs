@@ -70,3 +70,6 @@ pub mod gpu;
 pub mod init;
 pub mod scene;
 pub mod state;
+pub mod observe;
+pub mod run;
+pub mod snapshot;
