@@ -1,6 +1,8 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub mod dem;
+
 use clap::{Parser, Subcommand};
 
 /// Kinetic theory and DEM of the homogeneous cooling of sphere–rod mixtures.
@@ -14,11 +16,16 @@ pub struct Cli {
 
 /// Subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Simulate a freely cooling sphere–rod gas (DEM) and write its cooling history.
+    Dem(dem::DemArgs),
+}
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Dem(a) => dem::run_dem(a),
+    }
 }
 
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
@@ -41,7 +48,10 @@ pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
         }
         _ => {
             let text = e.render().to_string();
-            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: invalid command line");
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("error: invalid command line");
             eprintln!("{}", first.trim_end());
             std::process::ExitCode::from(2)
         }
@@ -53,19 +63,35 @@ pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
 pub mod parse {
     /// A finite number `>= 1` (aspect ratio ξ).
     pub fn aspect_ratio(s: &str) -> Result<f64, String> {
-        finite(s).and_then(|x| if x >= 1.0 { Ok(x) } else { Err(format!("{x} is out of range: must be >= 1")) })
+        finite(s).and_then(|x| {
+            if x >= 1.0 {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be >= 1"))
+            }
+        })
     }
 
     /// A number in the closed interval [0, 1] (composition β, restitution α).
     pub fn unit_interval(s: &str) -> Result<f64, String> {
         finite(s).and_then(|x| {
-            if (0.0..=1.0).contains(&x) { Ok(x) } else { Err(format!("{x} is out of range: must be in [0, 1]")) }
+            if (0.0..=1.0).contains(&x) {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be in [0, 1]"))
+            }
         })
     }
 
     /// A finite number `> 0` (temperatures, tolerances).
     pub fn positive(s: &str) -> Result<f64, String> {
-        finite(s).and_then(|x| if x > 0.0 { Ok(x) } else { Err(format!("{x} is out of range: must be > 0")) })
+        finite(s).and_then(|x| {
+            if x > 0.0 {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be > 0"))
+            }
+        })
     }
 
     /// An integer `>= 1` (sample counts, grid points).

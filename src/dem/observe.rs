@@ -85,7 +85,8 @@ pub struct Homogeneity {
 impl Homogeneity {
     /// True when either indicator exceeds its threshold.
     pub fn inhomogeneous(&self) -> bool {
-        self.density_dispersion > self.density_threshold || self.flow_energy_ratio > self.flow_threshold
+        self.density_dispersion > self.density_threshold
+            || self.flow_energy_ratio > self.flow_threshold
     }
 }
 
@@ -107,7 +108,11 @@ pub fn homogeneity(state: &State, box_len: f64) -> Homogeneity {
         mv2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
     }
     let mean = n as f64 / cells as f64;
-    let var = count.iter().map(|&c| (c as f64 - mean).powi(2)).sum::<f64>() / (cells as f64 - 1.0);
+    let var = count
+        .iter()
+        .map(|&c| (c as f64 - mean).powi(2))
+        .sum::<f64>()
+        / (cells as f64 - 1.0);
     let t_tr = mv2 / n as f64;
     let mut flow = 0.0;
     let mut occ = 0usize;
@@ -121,7 +126,11 @@ pub fn homogeneity(state: &State, box_len: f64) -> Homogeneity {
     Homogeneity {
         density_dispersion: var / mean,
         density_threshold: 1.0 + 5.0 * (2.0 / cells as f64).sqrt(),
-        flow_energy_ratio: if t_tr > 0.0 && occ > 0 { flow / (occ as f64 * t_tr) } else { 0.0 },
+        flow_energy_ratio: if t_tr > 0.0 && occ > 0 {
+            flow / (occ as f64 * t_tr)
+        } else {
+            0.0
+        },
         flow_threshold: 1.0 + 5.0 * (2.0 / (3.0 * occ.max(1) as f64)).sqrt(),
         cells_per_side: m,
     }

@@ -120,7 +120,11 @@ fn b2f(b: u64) -> f64 {
 impl DriverState {
     /// The state of a new run.
     pub fn fresh() -> Self {
-        DriverState { scale: 1.0f64.to_bits(), t_prev: 1.0f64.to_bits(), ..Default::default() }
+        DriverState {
+            scale: 1.0f64.to_bits(),
+            t_prev: 1.0f64.to_bits(),
+            ..Default::default()
+        }
     }
     /// Physical time.
     pub fn time(&self) -> f64 {
@@ -132,7 +136,10 @@ impl DriverState {
     }
     /// Rows as floats.
     pub fn rows_f64(&self) -> Vec<Vec<Option<f64>>> {
-        self.rows.iter().map(|r| r.iter().map(|c| c.map(b2f)).collect()).collect()
+        self.rows
+            .iter()
+            .map(|r| r.iter().map(|c| c.map(b2f)).collect())
+            .collect()
     }
 }
 
@@ -148,7 +155,14 @@ pub fn output_time(scene: &Scene, k: u64) -> f64 {
 }
 
 /// Run (or continue) the scene on `backend` until its end condition, reporting events.
-pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, events: &mut dyn FnMut(Event)) -> Result<Summary> {
+/// The callback returns `false` to interrupt the run (as a kill would: the files and the
+/// last checkpoint stay).
+pub fn run(
+    backend: &mut dyn Backend,
+    setup: &RunSetup,
+    mut st: DriverState,
+    events: &mut dyn FnMut(Event) -> bool,
+) -> Result<Summary> {
     let scene = setup.scene;
     let model = setup.model;
     let started = std::time::Instant::now();
@@ -156,18 +170,31 @@ pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, eve
     let (ns, nr) = (scene.n_spheres(), scene.n_rods());
     let dt = model.dt;
     let density = scene.number_density();
-    let d_min = if nr > 0 { 2.0 * model.rod_radius.min(model.sphere_radius) } else { 2.0 * model.sphere_radius };
-    let overlap_bound = OVERLAP_STOP_FACTOR * scene.overlap_tol * d_min;
-    let write = |st: &DriverState, status: &str, backend: &mut dyn Backend, wall: f64| -> Result<()> {
-        if let Some(out) = setup.out {
-            write_timeseries(&out.join("timeseries.csv"), st)?;
-            write_run_json(&out.join("run.json"), setup, st, backend, status, wall)?;
-        }
-        Ok(())
+    let d_min = if nr > 0 {
+        2.0 * model.rod_radius.min(model.sphere_radius)
+    } else {
+        2.0 * model.sphere_radius
     };
+    let overlap_bound = OVERLAP_STOP_FACTOR * scene.overlap_tol * d_min;
+    let write =
+        |st: &DriverState, status: &str, backend: &mut dyn Backend, wall: f64| -> Result<()> {
+            if let Some(out) = setup.out {
+                write_timeseries(&out.join("timeseries.csv"), st)?;
+                write_run_json(&out.join("run.json"), setup, st, backend, status, wall)?;
+            }
+            Ok(())
+        };
     let stop = |st: &DriverState, backend: &mut dyn Backend, msg: String| -> HaffError {
-        let _ = write(st, &format!("stopped: {msg}"), backend, started.elapsed().as_secs_f64());
-        HaffError::Numerical(format!("DEM run stopped at t = {:.6e}: {msg} (everything written so far is kept)", b2f(st.time)))
+        let _ = write(
+            st,
+            &format!("stopped: {msg}"),
+            backend,
+            started.elapsed().as_secs_f64(),
+        );
+        HaffError::Numerical(format!(
+            "DEM run stopped at t = {:.6e}: {msg} (everything written so far is kept)",
+            b2f(st.time)
+        ))
     };
 
     // Output 0 (t = 0) on a fresh run.
@@ -175,6 +202,7 @@ pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, eve
         let s = backend.sums()?;
         st.t_prev = Temperatures::from_sums(&s, ns, nr, 1.0).t.to_bits();
         record(backend, setup, &mut st, ns, nr, events)?;
+        st.next_output = 1;
         write(&st, "running", backend, started.elapsed().as_secs_f64())?;
         save_checkpoint(backend, setup, &st)?;
     }
@@ -198,24 +226,49 @@ pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, eve
         let s = backend.sums()?;
         let temps = Temperatures::from_sums(&s, ns, nr, c);
         let peak = backend.take_peak_overlap().unwrap_or(s.max_overlap);
-        let finite = [s.sphere_mv2, s.rod_mv2, s.rod_iw2, s.momentum[0], s.momentum[1], s.momentum[2], peak].iter().all(|x| x.is_finite());
+        let finite = [
+            s.sphere_mv2,
+            s.rod_mv2,
+            s.rod_iw2,
+            s.momentum[0],
+            s.momentum[1],
+            s.momentum[2],
+            peak,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
         if !finite {
-            return Err(stop(&st, backend, "a kinetic energy, the momentum or an overlap is not finite".into()));
+            return Err(stop(
+                &st,
+                backend,
+                "a kinetic energy, the momentum or an overlap is not finite".into(),
+            ));
         }
         if peak > overlap_bound {
             return Err(stop(
                 &st,
                 backend,
-                format!("an overlap of {:.3e} d exceeds {OVERLAP_STOP_FACTOR} x the tolerance ({overlap_bound:.3e} d); use a smaller --overlap-tol or check the scene", peak),
+                format!(
+                    "an overlap of {:.3e} d exceeds {OVERLAP_STOP_FACTOR} x the tolerance ({overlap_bound:.3e} d); use a smaller --overlap-tol or check the scene",
+                    peak
+                ),
             ));
         }
         if scene.alpha < 1.0 {
             // Kinetic energy may grow only by the elastic energy stored in the contacts of
             // the previous check, ≤ contacts · k δ_max²/2, plus round-off.
             let t_prev = b2f(st.t_prev);
-            let stored = st.contacts_prev as f64 * model.stiffness * b2f(st.overlap_prev).powi(2) / (ns + nr) as f64;
+            let stored = st.contacts_prev as f64 * model.stiffness * b2f(st.overlap_prev).powi(2)
+                / (ns + nr) as f64;
             if temps.t > t_prev + stored / (c * c) + 1e-9 * t_prev {
-                return Err(stop(&st, backend, format!("the energy grew at alpha < 1 (T from {t_prev:.9e} to {:.9e})", temps.t)));
+                return Err(stop(
+                    &st,
+                    backend,
+                    format!(
+                        "the energy grew at alpha < 1 (T from {t_prev:.9e} to {:.9e})",
+                        temps.t
+                    ),
+                ));
             }
         }
         st.t_prev = temps.t.to_bits();
@@ -231,10 +284,18 @@ pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, eve
             }
             wrote = true;
         }
-        let tau = scene.gamma_tilde_o.map(|g| haff_tau(scene.alpha, density, g, time));
-        let done = if scene.until_time.is_some_and(|te| time >= te * (1.0 - 1e-12)) {
+        let tau = scene
+            .gamma_tilde_o
+            .map(|g| haff_tau(scene.alpha, density, g, time));
+        let done = if scene
+            .until_time
+            .is_some_and(|te| time >= te * (1.0 - 1e-12))
+        {
             Some("reached until_time")
-        } else if scene.until_tau.is_some_and(|te| tau.is_some_and(|t| t >= te)) {
+        } else if scene
+            .until_tau
+            .is_some_and(|te| tau.is_some_and(|t| t >= te))
+        {
             Some("reached until_tau")
         } else if scene.until_temperature.is_some_and(|te| temps.t <= te) {
             Some("reached until_temperature")
@@ -264,12 +325,24 @@ pub fn run(backend: &mut dyn Backend, setup: &RunSetup, mut st: DriverState, eve
             last_ckpt = std::time::Instant::now();
         }
         let fraction = progress_fraction(scene, time, temps.t, tau);
-        events(Event::Progress { time, temperature: temps.t, fraction });
+        if !events(Event::Progress {
+            time,
+            temperature: temps.t,
+            fraction,
+        }) {
+            return Err(HaffError::Numerical(format!(
+                "DEM run interrupted at t = {time:.6e}; continue it with --resume"
+            )));
+        }
     }
     let wall = started.elapsed().as_secs_f64();
     write(&st, &format!("finished: {end_reason}"), backend, wall)?;
     save_checkpoint(backend, setup, &st)?;
-    Ok(Summary { end_reason, driver: st, wall_s: wall })
+    Ok(Summary {
+        end_reason,
+        driver: st,
+        wall_s: wall,
+    })
 }
 
 fn progress_fraction(scene: &Scene, time: f64, t: f64, tau: Option<f64>) -> f64 {
@@ -287,7 +360,14 @@ fn progress_fraction(scene: &Scene, time: f64, t: f64, tau: Option<f64>) -> f64 
 }
 
 /// Append the observables of the current state as a row.
-fn record(backend: &mut dyn Backend, setup: &RunSetup, st: &mut DriverState, ns: usize, nr: usize, events: &mut dyn FnMut(Event)) -> Result<()> {
+fn record(
+    backend: &mut dyn Backend,
+    setup: &RunSetup,
+    st: &mut DriverState,
+    ns: usize,
+    nr: usize,
+    events: &mut dyn FnMut(Event) -> bool,
+) -> Result<()> {
     let scene = setup.scene;
     let model = setup.model;
     let c = st.scale();
@@ -299,13 +379,22 @@ fn record(backend: &mut dyn Backend, setup: &RunSetup, st: &mut DriverState, ns:
     if hom.inhomogeneous() && st.inhomogeneous_at.is_none() {
         st.inhomogeneous_at = Some(time.to_bits());
         st.inhomogeneous_indicators = Some(hom);
-        events(Event::Inhomogeneous { time, indicators: hom });
+        let _ = events(Event::Inhomogeneous {
+            time,
+            indicators: hom,
+        });
     }
-    let d_min = if nr > 0 { 2.0 * model.rod_radius.min(model.sphere_radius) } else { 2.0 * model.sphere_radius };
+    let d_min = if nr > 0 {
+        2.0 * model.rod_radius.min(model.sphere_radius)
+    } else {
+        2.0 * model.sphere_radius
+    };
     let p = s.momentum;
     let row: Vec<Option<f64>> = vec![
         Some(time),
-        scene.gamma_tilde_o.map(|g| haff_tau(scene.alpha, scene.number_density(), g, time)),
+        scene
+            .gamma_tilde_o
+            .map(|g| haff_tau(scene.alpha, scene.number_density(), g, time)),
         Some(t.t),
         t.t_s,
         t.t_r,
@@ -318,11 +407,19 @@ fn record(backend: &mut dyn Backend, setup: &RunSetup, st: &mut DriverState, ns:
         Some(c),
         Some(st.steps as f64),
     ];
-    st.rows.push(row.iter().map(|x| x.map(f64::to_bits)).collect());
-    if scene.snapshot_every > 0 && st.rows.len() as u64 % scene.snapshot_every as u64 == 1 % scene.snapshot_every as u64 {
+    st.rows
+        .push(row.iter().map(|x| x.map(f64::to_bits)).collect());
+    if scene.snapshot_every > 0
+        && st.rows.len() as u64 % scene.snapshot_every as u64 == 1 % scene.snapshot_every as u64
+    {
         if let Some(out) = setup.out {
-            let path = out.join("snapshots").join(format!("snap_{:05}.xyz", st.snapshots));
-            write_atomic(&path, crate::dem::snapshot::extended_xyz(&state, model, time, c).as_bytes())?;
+            let path = out
+                .join("snapshots")
+                .join(format!("snap_{:05}.xyz", st.snapshots));
+            write_atomic(
+                &path,
+                crate::dem::snapshot::extended_xyz(&state, model, time, c).as_bytes(),
+            )?;
         }
         st.snapshots += 1;
     }
@@ -333,16 +430,33 @@ fn record(backend: &mut dyn Backend, setup: &RunSetup, st: &mut DriverState, ns:
 /// not exist (never 0).
 pub fn write_timeseries(path: &Path, st: &DriverState) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let io = |e: csv::Error| HaffError::Io { context: format!("formatting {}", path.display()), source: std::io::Error::other(e) };
+    let io = |e: csv::Error| HaffError::Io {
+        context: format!("formatting {}", path.display()),
+        source: std::io::Error::other(e),
+    };
     w.write_record(COLUMNS).map_err(io)?;
     for row in st.rows_f64() {
-        w.write_record(row.iter().map(|x| x.map(|v| format!("{v:e}")).unwrap_or_default())).map_err(io)?;
+        w.write_record(
+            row.iter()
+                .map(|x| x.map(|v| format!("{v:e}")).unwrap_or_default()),
+        )
+        .map_err(io)?;
     }
-    let bytes = w.into_inner().map_err(|e| HaffError::Io { context: format!("formatting {}", path.display()), source: std::io::Error::other(e.to_string()) })?;
+    let bytes = w.into_inner().map_err(|e| HaffError::Io {
+        context: format!("formatting {}", path.display()),
+        source: std::io::Error::other(e.to_string()),
+    })?;
     write_atomic(path, &bytes)
 }
 
-fn write_run_json(path: &Path, setup: &RunSetup, st: &DriverState, backend: &mut dyn Backend, status: &str, wall: f64) -> Result<()> {
+fn write_run_json(
+    path: &Path,
+    setup: &RunSetup,
+    st: &DriverState,
+    backend: &mut dyn Backend,
+    status: &str,
+    wall: f64,
+) -> Result<()> {
     let scene = setup.scene;
     let model = setup.model;
     let hom = st.inhomogeneous_at.map(|t| {
@@ -387,7 +501,10 @@ fn write_run_json(path: &Path, setup: &RunSetup, st: &DriverState, backend: &mut
         },
         "notes": setup.notes,
     });
-    let text = serde_json::to_string_pretty(&v).map_err(|e| HaffError::Io { context: "formatting run.json".into(), source: std::io::Error::other(e) })?;
+    let text = serde_json::to_string_pretty(&v).map_err(|e| HaffError::Io {
+        context: "formatting run.json".into(),
+        source: std::io::Error::other(e),
+    })?;
     write_atomic(path, text.as_bytes())
 }
 
@@ -399,15 +516,37 @@ pub fn checkpoint_path(out: &Path) -> PathBuf {
 fn save_checkpoint(backend: &mut dyn Backend, setup: &RunSetup, st: &DriverState) -> Result<()> {
     let Some(out) = setup.out else { return Ok(()) };
     let cpu = backend.exact_checkpoint();
-    let state = if cpu.is_none() { Some(backend.state()?) } else { None };
-    let c = Checkpoint { version: env!("CARGO_PKG_VERSION").into(), scene: setup.scene.clone(), driver: st.clone(), cpu, state };
-    let text = serde_json::to_vec(&c).map_err(|e| HaffError::Io { context: "formatting the checkpoint".into(), source: std::io::Error::other(e) })?;
+    let state = if cpu.is_none() {
+        Some(backend.state()?)
+    } else {
+        None
+    };
+    let c = Checkpoint {
+        version: env!("CARGO_PKG_VERSION").into(),
+        scene: setup.scene.clone(),
+        driver: st.clone(),
+        cpu,
+        state,
+    };
+    let text = serde_json::to_vec(&c).map_err(|e| HaffError::Io {
+        context: "formatting the checkpoint".into(),
+        source: std::io::Error::other(e),
+    })?;
     write_atomic(&checkpoint_path(out), &text)
 }
 
 /// Read a checkpoint written by [`run`].
 pub fn load_checkpoint(out: &Path) -> Result<Checkpoint> {
     let p = checkpoint_path(out);
-    let bytes = std::fs::read(&p).map_err(|source| HaffError::Io { context: format!("reading {} (is there a run to resume in --out?)", p.display()), source })?;
-    serde_json::from_slice(&bytes).map_err(|e| HaffError::Io { context: format!("parsing {}", p.display()), source: std::io::Error::other(e) })
+    let bytes = std::fs::read(&p).map_err(|source| HaffError::Io {
+        context: format!(
+            "reading {} (is there a run to resume in --out?)",
+            p.display()
+        ),
+        source,
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| HaffError::Io {
+        context: format!("parsing {}", p.display()),
+        source: std::io::Error::other(e),
+    })
 }

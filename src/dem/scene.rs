@@ -472,8 +472,9 @@ mod tests {
             ),
             (
                 Scene {
-                    n: 8,
-                    eta: 0.007,
+                    n: 4,
+                    beta: 1.0,
+                    xi: 10.0,
                     ..scene()
                 },
                 "--n",
@@ -516,7 +517,11 @@ mod tests {
             ),
         ];
         for (s, flag) in cases {
-            let e = s.validate().unwrap_err().to_string();
+            let e = s
+                .validate()
+                .err()
+                .unwrap_or_else(|| panic!("{flag}: accepted"))
+                .to_string();
             assert!(e.contains(flag) && !e.contains('\n'), "{flag}: {e}");
         }
         assert!(scene().validate().is_ok());

@@ -64,10 +64,20 @@ pub fn extended_xyz(s: &State, m: &Model, time: f64, scale: f64) -> String {
 mod tests {
     #[test]
     fn quaternion_rotates_z_onto_the_axis() {
-        for u in [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.6, 0.8], [0.0, 0.0, -1.0], [0.48, -0.6, 0.64]] {
+        for u in [
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 0.6, 0.8],
+            [0.0, 0.0, -1.0],
+            [0.48, -0.6, 0.64],
+        ] {
             let [x, y, z, w] = super::quaternion_z_to(u);
             // rotate ẑ: R(q) ẑ = (2(xz + wy), 2(yz − wx), 1 − 2(x² + y²))
-            let r = [2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)];
+            let r = [
+                2.0 * (x * z + w * y),
+                2.0 * (y * z - w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ];
             for c in 0..3 {
                 assert!((r[c] - u[c]).abs() < 1e-12, "{u:?} -> {r:?}");
             }

@@ -208,7 +208,7 @@ mod tests {
     fn nearly_parallel_segments_are_continuous_with_the_parallel_case() {
         // Tilt segment 2 by a tiny angle φ: the distance changes by at most L₂ φ.
         let l = 0.6;
-        for &phi in &[1e-3, 1e-5, 1e-7, 1e-9] {
+        for &phi in &[1e-3f64, 1e-5, 1e-7, 1e-9] {
             let u2 = [phi.cos(), phi.sin(), 0.0];
             let p = segment_closest([0.1, 0.0, 0.4], [1.0, 0.0, 0.0], l, u2, l);
             assert!(

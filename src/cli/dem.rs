@@ -1,0 +1,304 @@
+//! `haff dem`: run the DEM simulator of a freely cooling sphere–rod gas.
+
+use crate::cli::parse;
+use crate::dem::backend::Backend;
+use crate::dem::cpu::CpuSystem;
+use crate::dem::init::initial_state;
+use crate::dem::run::{DriverState, Event, RunSetup, load_checkpoint, run};
+use crate::dem::scene::{BackendChoice, Scene, parse_scene_toml};
+use crate::dem::state::Damping;
+use crate::error::HaffError;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// Arguments of `haff dem`. Every scene flag overrides the same key of `--scene`.
+#[derive(Debug, clap::Args)]
+pub struct DemArgs {
+    /// Scene file (TOML) with any of the scene keys (n, beta, xi, alpha, eta, seed, overlap_tol, steps_per_contact, until_time, until_tau, until_temperature, outputs_per_decade, first_output, output_interval, backend, damping, rescale, skin, snapshot_every).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Number of particles N.
+    #[arg(long, value_parser = parse::count)]
+    pub n: Option<u64>,
+    /// Rod fraction beta = N_R/N, in [0, 1].
+    #[arg(long, value_parser = parse::unit_interval)]
+    pub beta: Option<f64>,
+    /// Rod aspect ratio xi >= 1.
+    #[arg(long, value_parser = parse::aspect_ratio)]
+    pub xi: Option<f64>,
+    /// Normal restitution alpha in (0, 1].
+    #[arg(long, value_parser = parse::unit_interval)]
+    pub alpha: Option<f64>,
+    /// Packing fraction eta in (0, 0.3).
+    #[arg(long, value_parser = parse::positive)]
+    pub eta: Option<f64>,
+    /// Seed of the initial state (Xoshiro256++).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Designed largest overlap relative to the smallest particle diameter (sets k).
+    #[arg(long, value_parser = parse::positive)]
+    pub overlap_tol: Option<f64>,
+    /// Time steps per contact time of the stiffest contact (>= 10).
+    #[arg(long, value_parser = parse::positive)]
+    pub steps_per_contact: Option<f64>,
+    /// Stop at this physical time [d sqrt(m/T0)].
+    #[arg(long, value_parser = parse::positive)]
+    pub until_time: Option<f64>,
+    /// Stop at this Haff time tau (needs a known Gamma~_o).
+    #[arg(long, value_parser = parse::positive)]
+    pub until_tau: Option<f64>,
+    /// Stop when T/T(0) falls to this value.
+    #[arg(long, value_parser = parse::positive)]
+    pub until_temperature: Option<f64>,
+    /// Log-spaced outputs per decade of time.
+    #[arg(long, value_parser = parse::count)]
+    pub outputs: Option<u64>,
+    /// Linearly spaced outputs every this much time [d sqrt(m/T0)] instead.
+    #[arg(long, value_parser = parse::positive)]
+    pub output_interval: Option<f64>,
+    /// Extended-XYZ snapshot at every k-th output (0 = none).
+    #[arg(long)]
+    pub snapshot_every: Option<u32>,
+    /// Verlet skin [d].
+    #[arg(long, value_parser = parse::positive)]
+    pub skin: Option<f64>,
+    /// Backend: auto, cpu or gpu.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendArg>,
+    /// Dashpot damping model.
+    #[arg(long, value_enum)]
+    pub damping: Option<DampingArg>,
+    /// Turn velocity rescaling off.
+    #[arg(long)]
+    pub no_rescale: bool,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Output directory.
+    #[arg(long, default_value = "runs/dem")]
+    pub out: PathBuf,
+}
+
+/// `--backend` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum BackendArg {
+    /// GPU if available, else CPU.
+    Auto,
+    /// CPU (rayon, f64).
+    Cpu,
+    /// GPU (wgpu, f32).
+    Gpu,
+}
+
+/// `--damping` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum DampingArg {
+    /// gamma from the contact's own effective mass (default).
+    ContactMass,
+    /// gamma from m/2 for every contact (the paper's choice).
+    ReducedMass,
+}
+
+/// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, THEORY.md §5, Eq. 15) for
+/// the Haff time `τ`. For now only the exact hard-sphere value at `β = 0`,
+/// `Γ̃_o = ⟨1⟩_SS / (√π 3^{3/2}) = 4π d² / (√π 3^{3/2})`, and `None` otherwise.
+// The lead wires this to `crate::theory` (exact D_RR, D_RS) at merge time.
+pub fn gamma_tilde_o(xi: f64, beta: f64) -> Option<f64> {
+    let _ = xi;
+    if beta == 0.0 {
+        Some(4.0 * std::f64::consts::PI / (crate::units::SQRT_PI * 3f64.powf(1.5)))
+    } else {
+        None
+    }
+}
+
+/// Build the scene: defaults, then the scene file, then the flags.
+pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
+    let mut s = match (&a.scene, base) {
+        (Some(p), _) => {
+            let text = std::fs::read_to_string(p).map_err(|source| HaffError::Io {
+                context: format!("reading --scene {}", p.display()),
+                source,
+            })?;
+            parse_scene_toml(&text)?
+        }
+        (None, Some(b)) => b,
+        (None, None) => Scene::default(),
+    };
+    macro_rules! set {
+        ($f:ident) => {
+            if let Some(v) = a.$f {
+                s.$f = v;
+            }
+        };
+    }
+    set!(n);
+    set!(beta);
+    set!(xi);
+    set!(alpha);
+    set!(eta);
+    set!(seed);
+    set!(overlap_tol);
+    set!(steps_per_contact);
+    set!(skin);
+    set!(snapshot_every);
+    if a.until_time.is_some() || a.until_tau.is_some() || a.until_temperature.is_some() {
+        s.until_time = a.until_time;
+        s.until_tau = a.until_tau;
+        s.until_temperature = a.until_temperature;
+    }
+    if let Some(k) = a.outputs {
+        s.outputs_per_decade = k.min(u32::MAX as u64) as u32;
+        s.output_interval = None;
+    }
+    if a.output_interval.is_some() {
+        s.output_interval = a.output_interval;
+    }
+    if let Some(b) = a.backend {
+        s.backend = match b {
+            BackendArg::Auto => BackendChoice::Auto,
+            BackendArg::Cpu => BackendChoice::Cpu,
+            BackendArg::Gpu => BackendChoice::Gpu,
+        };
+    }
+    if let Some(d) = a.damping {
+        s.damping = match d {
+            DampingArg::ContactMass => Damping::ContactMass,
+            DampingArg::ReducedMass => Damping::ReducedMass,
+        };
+    }
+    if a.no_rescale {
+        s.rescale = false;
+    }
+    if s.gamma_tilde_o.is_none() {
+        s.gamma_tilde_o = gamma_tilde_o(s.xi, s.beta);
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+/// Run `haff dem`.
+pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
+    let (scene, resume) = if a.resume {
+        let ck = load_checkpoint(&a.out)?;
+        let s = build_scene(&a, Some(ck.scene.clone()))?;
+        if s != ck.scene {
+            return Err(HaffError::range("--resume", a.out.display(), "the flags or --scene change the scene of the checkpoint; resume with the same scene").into());
+        }
+        (s, Some(ck))
+    } else {
+        (build_scene(&a, None)?, None)
+    };
+    let model = scene.model()?;
+    let mut notes = Vec::new();
+    match scene.backend {
+        BackendChoice::Gpu => {
+            return Err(HaffError::range(
+                "--backend",
+                "gpu",
+                "the GPU backend is not part of this build yet; use --backend cpu or auto",
+            )
+            .into());
+        }
+        BackendChoice::Auto => {
+            notes.push("backend auto: no GPU backend in this build, using the CPU".to_string())
+        }
+        BackendChoice::Cpu => {}
+    }
+    if scene.backend == BackendChoice::Auto && !a.quiet {
+        eprintln!("haff dem: --backend auto: no GPU backend in this build, using the CPU");
+    }
+    if scene.gamma_tilde_o.is_none() {
+        notes.push("tau column empty: Gamma~_o unknown for this (beta, xi) in this build".into());
+    }
+    let (mut sys, driver) = match resume {
+        Some(ck) => {
+            let cpu = ck
+                .cpu
+                .ok_or_else(|| HaffError::Numerical("the checkpoint holds no CPU state".into()))?;
+            (
+                CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?,
+                ck.driver,
+            )
+        }
+        None => {
+            let st = initial_state(&scene, &model)?;
+            (
+                CpuSystem::new(&model, &st, scene.skin)?,
+                DriverState::fresh(),
+            )
+        }
+    };
+    std::fs::create_dir_all(&a.out).map_err(|source| HaffError::Io {
+        context: format!("creating --out {}", a.out.display()),
+        source,
+    })?;
+    let setup = RunSetup {
+        scene: &scene,
+        model: &model,
+        out: Some(&a.out),
+        notes,
+    };
+    let bar = if !a.quiet && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {percent}% {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let mut on_event = |e: Event| match e {
+        Event::Progress {
+            time,
+            temperature,
+            fraction,
+        } => {
+            if let Some(b) = &bar {
+                b.set_position((fraction * 1000.0) as u64);
+                b.set_message(format!(
+                    "t = {time:.4e} d sqrt(m/T0), T/T(0) = {temperature:.4e}"
+                ));
+            }
+            true
+        }
+        Event::Inhomogeneous {
+            time,
+            indicators: h,
+        } => {
+            let msg = format!(
+                "haff dem: the gas left the homogeneous state at t = {time:.4e} d sqrt(m/T0): density dispersion {:.3} (threshold {:.3}), flow energy ratio {:.3} (threshold {:.3})",
+                h.density_dispersion, h.density_threshold, h.flow_energy_ratio, h.flow_threshold
+            );
+            match &bar {
+                Some(b) => b.println(msg),
+                None => eprintln!("{msg}"),
+            }
+            true
+        }
+    };
+    let summary = run(&mut sys as &mut dyn Backend, &setup, driver, &mut on_event);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let summary = summary?;
+    if !a.quiet {
+        let st = &summary.driver;
+        eprintln!(
+            "haff dem: {} after {} steps, t = {:.6e} d sqrt(m/T0), {} rescalings, {:.1} s; wrote {}",
+            summary.end_reason,
+            st.steps,
+            st.time(),
+            st.rescales,
+            summary.wall_s,
+            a.out.join("timeseries.csv").display()
+        );
+    }
+    Ok(())
+}
