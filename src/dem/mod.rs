@@ -51,7 +51,8 @@
 //! **Rescaling.** In the homogeneous cooling state all velocities (`v` and `ω`) are
 //! multiplied by `c = √(T_target / T)` whenever `T` has fallen below `T_target / 2`
 //! (`T_target = 1`). The accumulated factor `C = Π c` maps simulated to physical
-//! quantities: physical time increments are `Δt / C`, physical temperatures `T_sim / C²`.
+//! quantities: physical temperatures are `T_sim / C²` and, since simulated velocities are `C` times the
+//! physical ones, physical time increments are `C Δt` (an earlier version said `Δt / C`).
 //!
 //! **Observables** (physical units): `time`, `tau`, `T`, `T_S`, `T_R`, `theta`, largest
 //! overlap / particle diameter, total momentum, collision count. `tau` is Haff's time

@@ -210,7 +210,9 @@ pub fn run(
     loop {
         let time = st.time();
         let c = st.scale();
-        let h = dt / c;
+        // Simulated velocities are C times the physical ones, so one step of Δt covers the
+        // physical time C Δt (T = T_sim/C²). The contract's "Δt / C" is a misprint.
+        let h = dt * c;
         let to_steps = |t_target: f64| -> u64 { (((t_target - time) / h).ceil().max(1.0)) as u64 };
         let mut n = CHECK_STEPS - st.steps % CHECK_STEPS;
         n = n.min(to_steps(output_time(scene, st.next_output)));
@@ -486,7 +488,7 @@ fn write_run_json(
         "time [d sqrt(m/T0)]": st.time(),
         "scale_factor": st.scale(),
         "rescales": st.rescales,
-        "rescaling": if scene.rescale { "on: velocities x sqrt(1/T_sim) whenever T_sim < 1/2; physical time += dt/C, T = T_sim/C^2" } else { "off" },
+        "rescaling": if scene.rescale { "on: velocities x sqrt(1/T_sim) whenever T_sim < 1/2; physical time += C dt, T = T_sim/C^2" } else { "off" },
         "tau": match scene.gamma_tilde_o {
             Some(g) => serde_json::json!({"gamma_tilde_o [d^2]": g, "formula": "tau = (1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t"}),
             None => serde_json::json!({"gamma_tilde_o": null, "why_empty": "Gamma~_o is not known for this (beta, xi) yet (only the hard-sphere value at beta = 0 is wired in); the tau column is left empty"}),
