@@ -7,20 +7,21 @@
 //! `Q(s₁, s₂) = |D + s₂u₂ − s₁u₁|²` is a convex quadratic on the box
 //! `[−L₁, L₁] × [−L₂, L₂]`. With `b = u₁·u₂`, `e = u₁·D`, `f = u₂·D` its unconstrained
 //! minimum is `s₁ = (e − b f)/(1 − b²)`, `s₂ = (b e − f)/(1 − b²)`. On the box the minimum
-//! is reached by clamping `s₁`, taking the best `s₂ = clamp(b s₁ − f)` for it, and then
-//! the best `s₁ = clamp(b s₂ + e)` for that `s₂` (one alternation suffices for a convex
-//! quadratic in two variables whose level sets are ellipses aligned with the segment
-//! directions; degenerate cases are handled explicitly):
+//! is reached by clamping `s₁`, taking the best `s₂ = b s₁ − f` for it, and, only if that
+//! leaves `[−L₂, L₂]`, clamping `s₂` and taking the best `s₁ = clamp(b s₂ + e)` for it
+//! (the KKT conditions of the convex problem then hold; tested); degenerate cases are
+//! handled explicitly:
 //! - parallel axes (`1 − b² < PARALLEL_EPS`): the minimiser is not unique; we take the
 //!   middle of the overlap of segment 2's projection with segment 1, which puts the
 //!   contact point at the centre of a line contact (no spurious torque);
 //! - zero-length segments: their parameter is fixed at 0.
 
-/// Below this value of `1 − (u₁·u₂)²` the axes are treated as parallel. At
-/// `1 − b² = 1e-10` the unconstrained solution carries a round-off error of order
-/// `1e-16 |D| / 1e-10 = 1e-6 |D|` before clamping, which the alternating clamps remove; below
-/// it the midpoint rule is used.
-pub const PARALLEL_EPS: f64 = 1e-10;
+/// Below this value of `1 − (u₁·u₂)²` the axes are treated as parallel (angle < 1e-7 rad):
+/// the midpoint rule then misses the exact distance by at most `L · 1e-7`. Above it the
+/// unconstrained solution is used; its round-off (relative `ε_f64/(1 − b²)` ≤ 2e-2 along
+/// the nearly flat direction of `Q`) changes the distance only at second order, and the
+/// stationarity `∂Q/∂s = 0` holds to round-off by construction.
+pub const PARALLEL_EPS: f64 = 1e-14;
 
 #[inline(always)]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -59,9 +60,16 @@ pub fn closest_params(d: [f64; 3], u1: [f64; 3], l1: f64, u2: [f64; 3], l2: f64)
     } else {
         clamp((e - b * f) / denom, l1)
     };
-    let s2 = clamp(b * s1 - f, l2);
-    let s1 = clamp(b * s2 + e, l1);
-    (s1, s2)
+    // Best s2 for this s1; only if it leaves its range is s1 re-optimised for the clamped
+    // s2 (re-optimising an interior s2 would undo the exact stationarity in s2).
+    let t2 = b * s1 - f;
+    if t2 < -l2 {
+        (clamp(-b * l2 + e, l1), -l2)
+    } else if t2 > l2 {
+        (clamp(b * l2 + e, l1), l2)
+    } else {
+        (s1, t2)
+    }
 }
 
 /// Closest points of two segments as returned by [`segment_closest`].
