@@ -1,0 +1,84 @@
+//! `haff dem` on the command line: bad scenes give one-line errors naming the field and
+//! exit with status 2; a short run writes the time series and run.json.
+
+use std::process::Command;
+
+fn haff(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_scenes_give_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let out = out.to_str().unwrap();
+    let bad_toml = dir.path().join("bad.toml");
+    std::fs::write(&bad_toml, "n = 512\nbetta = 0.5\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--eta", "0.3"], "--eta"),
+        (vec!["--xi", "0.5"], "--xi"),
+        (vec!["--beta", "1.5"], "--beta"),
+        (vec!["--alpha", "0"], "--alpha"),
+        (vec!["--alpha", "1.2"], "--alpha"),
+        (vec!["--n", "4", "--beta", "1", "--xi", "10"], "--n"),
+        (vec!["--scene", bad_toml.to_str().unwrap()], "betta"),
+        (vec!["--backend", "gpu"], "--backend"),
+    ];
+    for (args, flag) in cases {
+        let mut a = vec!["dem", "--until-time", "1", "--out", out, "--quiet"];
+        a.extend(args.iter());
+        let (code, err) = haff(&a);
+        assert_eq!(code, 2, "{args:?}: exit {code}, {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn short_run_writes_timeseries_and_run_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let (code, err) = haff(&[
+        "dem",
+        "--n",
+        "128",
+        "--beta",
+        "0.5",
+        "--eta",
+        "0.05",
+        "--until-time",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let first: Vec<&str> = header
+        .iter()
+        .map(|h| h.split_whitespace().next().unwrap())
+        .collect();
+    assert_eq!(&first[..6], &["time", "tau", "T", "T_S", "T_R", "theta"]);
+    // β = 0.5: no Γ̃_o yet, so τ is empty (never 0); T(0) = 1 exactly up to round-off
+    let row0: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(row0[1], "");
+    assert!((row0[2].parse::<f64>().unwrap() - 1.0).abs() < 1e-12);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(json["backend"], "cpu");
+    assert!(json["tau"]["why_empty"].is_string());
+    assert!(json["status"].as_str().unwrap().starts_with("finished"));
+    // resuming a finished run continues nothing but succeeds and keeps the series
+    let (code, err) = haff(&["dem", "--resume", "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+}
