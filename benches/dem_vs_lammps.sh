@@ -44,7 +44,7 @@ thermo 100000
 run $STEPS
 IN
 S0=$(date +%s.%N); (cd "$TMP" && /usr/bin/lmp -in in.lmp -log log.lammps >/dev/null); S1=$(date +%s.%N)
-NA=$(grep -m1 "Created" "$TMP/log.lammps" | awk '{print $2}')
+NA=$(grep -m1 -E "Created [0-9]+ atoms" "$TMP/log.lammps" | awk "{print \$2}")
 LMP=$(python3 -c "print($NA*$STEPS/($S1-$S0))")
 echo "N=$N steps=$STEPS dt=$DT k=$K"
 echo "haff cpu   : $HAFF particle-steps/s"
