@@ -45,6 +45,13 @@ const CHUNK: usize = 1024;
 /// the synchronisation); the arithmetic is the same either way.
 const PAR_MIN_ACTIVE: usize = 4096;
 const FREE: u32 = u32::MAX;
+const ACTIVE_MARK: u32 = u32::MAX - 1;
+/// Steps per activity window.
+const WINDOW: u64 = 10;
+/// Particles whose energy an active particle may collect within one window (see `activate`).
+const WAKE_CLUSTER: f64 = 3.0;
+/// Systems smaller than this build their lists on one thread.
+const PAR_MIN_BUILD: usize = 16384;
 
 /// Counters of the work done (for benchmarks and the run report).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -55,6 +62,10 @@ pub struct CpuStats {
     pub steps: u64,
     /// Σ over steps of the number of particles integrated step by step.
     pub active_particle_steps: u64,
+    /// Wall time spent building neighbour lists (s).
+    pub build_seconds: f64,
+    /// Wall time spent choosing the active sets (s).
+    pub activate_seconds: f64,
 }
 
 /// The exact internal state of the CPU backend, for checkpoints: the state, the forces of
@@ -122,11 +133,21 @@ pub struct CpuSystem {
     last_max_overlap: f64,
     peak_overlap: f64,
     local: Vec<u32>,
+    slot: Vec<u32>,
     stats: CpuStats,
 }
 
-/// Per-epoch compact arrays of the active particles (local index `l`, ascending global id).
-struct Epoch {
+/// Verlet lists of one epoch (global indices, CSR over all particles).
+struct Lists {
+    off: Vec<u32>,
+    nbr: Vec<u32>,
+    flags: Vec<bool>,
+    listed: Vec<u32>,
+    free_speed: f64,
+}
+
+/// Per-window compact arrays of the active particles (local index `l`, ascending global id).
+struct Window {
     ids: Vec<u32>,
     x: Vec<[f64; 3]>,
     v: Vec<[f64; 3]>,
@@ -140,7 +161,7 @@ struct Epoch {
     off: Vec<u32>,
     nbr: Vec<u32>,
     touching: Vec<bool>,
-    free_speed: f64,
+    gidx: Vec<u32>,
 }
 
 #[derive(Clone, Copy, Default)]
@@ -219,12 +240,22 @@ impl CpuSystem {
         s.force = vec![[0.0; 3]; n];
         s.torque = vec![[0.0; 3]; nr];
         s.local = vec![FREE; n];
-        let mut ep = s.build_epoch();
-        let fs = s.forces(&mut ep);
+        s.slot = vec![FREE; n];
+        let mut lists = s.build_lists();
+        let ids = lists.listed.clone();
+        let mut win = s.gather(&lists, &ids);
+        let fs = s.forces(&mut win);
         s.last_contacts = fs.contacts;
         s.last_max_overlap = fs.max_overlap;
         s.peak_overlap = fs.max_overlap;
-        s.scatter(&ep);
+        for (a, &i) in lists.listed.iter().enumerate() {
+            s.slot[i as usize] = a as u32;
+        }
+        let mut disp = vec![0.0; lists.listed.len()];
+        s.scatter_window(&mut lists, &win, &mut disp);
+        for &i in &ids {
+            s.local[i as usize] = FREE;
+        }
         Ok(s)
     }
 
@@ -249,6 +280,7 @@ impl CpuSystem {
             last_max_overlap: 0.0,
             peak_overlap: 0.0,
             local: vec![],
+            slot: vec![],
             stats: CpuStats::default(),
         }
         .with_reduced_ss()
@@ -284,6 +316,7 @@ impl CpuSystem {
         s.last_max_overlap = f64::from_bits(c.last_max_overlap);
         s.peak_overlap = s.last_max_overlap;
         s.local = vec![FREE; s.pos.len()];
+        s.slot = vec![FREE; s.pos.len()];
         Ok(s)
     }
 
@@ -394,77 +427,296 @@ impl CpuSystem {
     /// Advance `n` time steps of `Δt`.
     pub fn step(&mut self, n: u64) {
         let mut left = n;
-        let dt = self.model.dt;
-        let lh = self.model.rod_half_length;
         while left > 0 {
-            let mut ep = self.build_epoch();
-            let quarter = 0.25 * self.skin;
-            let max_free = if ep.free_speed > 0.0 {
-                ((quarter / (ep.free_speed * dt)).floor() as u64).max(1)
-            } else {
-                u64::MAX
-            };
-            let budget = left.min(max_free);
-            let mut k = 0;
-            while k < budget {
-                let fs = self.one_step(&mut ep, dt, lh);
-                k += 1;
-                self.collisions += fs.new_contacts;
-                self.last_contacts = fs.contacts;
-                self.last_max_overlap = fs.max_overlap;
-                self.peak_overlap = self.peak_overlap.max(fs.max_overlap);
-                let dmax = ep.disp.iter().fold(0.0f64, |a, &b| a.max(b));
-                if 2.0 * dmax >= quarter * 2.0 {
-                    break;
-                }
-            }
-            self.stats.epochs += 1;
-            self.stats.steps += k;
-            self.stats.active_particle_steps += k * ep.ids.len() as u64;
-            self.drift_free(k as f64 * dt);
-            self.scatter(&ep);
+            let k = self.epoch(left);
             left -= k;
         }
     }
 
-    /// Gather the active set and its Verlet lists at the current positions.
-    fn build_epoch(&mut self) -> Epoch {
+    /// Largest speed of a point of particle `i`'s core segment, `|v| + L|ω|`.
+    #[inline]
+    fn point_speed(&self, i: usize) -> f64 {
+        let v = self.vel[i];
+        let mut s = dot(v, v).sqrt();
+        if i >= self.ns {
+            let w = self.omega[i - self.ns];
+            s += self.model.rod_half_length * dot(w, w).sqrt();
+        }
+        s
+    }
+
+    /// Twice the kinetic energy of particle `i`, `m v² + I ω²`.
+    #[inline]
+    fn kinetic2(&self, i: usize) -> f64 {
+        let v = self.vel[i];
+        let mut e = dot(v, v);
+        if i >= self.ns {
+            let w = self.omega[i - self.ns];
+            e += self.model.rod_inertia * dot(w, w);
+        }
+        e
+    }
+
+    /// One epoch of at most `budget` steps: Verlet lists, then windows of `WINDOW` steps in
+    /// which only the particles that can touch something are integrated.
+    fn epoch(&mut self, budget: u64) -> u64 {
+        let dt = self.model.dt;
+        let lh = self.model.rod_half_length;
+        let quarter = 0.25 * self.skin;
+        let t0 = std::time::Instant::now();
+        let mut lists = self.build_lists();
+        self.stats.build_seconds += t0.elapsed().as_secs_f64();
+        let nl = lists.listed.len();
+        for (a, &i) in lists.listed.iter().enumerate() {
+            self.slot[i as usize] = a as u32;
+        }
+        let max_free = if lists.free_speed > 0.0 { ((quarter / (lists.free_speed * dt)).floor() as u64).max(1) } else { u64::MAX };
+        let budget = budget.min(max_free);
+        let mut disp = vec![0.0f64; nl];
+        let mut k = 0u64;
+        let mut stored = self.law.k * self.last_max_overlap * self.last_max_overlap;
+        while k < budget {
+            let t0 = std::time::Instant::now();
+            let (active, s_cap) = self.activate(&lists, (WINDOW.min(budget - k)) as f64 * dt, stored);
+            self.stats.activate_seconds += t0.elapsed().as_secs_f64();
+            // keep the window short enough that nobody moves more than s/4 in it
+            let w_max = if s_cap > 0.0 { ((quarter / (s_cap * dt)).floor() as u64).max(1) } else { WINDOW };
+            let w = WINDOW.min(budget - k).min(w_max);
+            let mut win = self.gather(&lists, &active);
+            let mut wmax = 0.0f64;
+            for _ in 0..w {
+                let fs = self.one_step(&mut win, dt, lh);
+                self.collisions += fs.new_contacts;
+                self.last_contacts = fs.contacts;
+                self.last_max_overlap = fs.max_overlap;
+                wmax = wmax.max(fs.max_overlap);
+                self.peak_overlap = self.peak_overlap.max(fs.max_overlap);
+            }
+            if active.is_empty() {
+                self.last_contacts = 0;
+                self.last_max_overlap = 0.0;
+            }
+            stored = self.law.k * wmax * wmax;
+            self.stats.active_particle_steps += w * active.len() as u64;
+            self.scatter_window(&mut lists, &win, &mut disp);
+            // dormant listed particles: free flight over the window
+            let h = w as f64 * dt;
+            for (a, &i) in lists.listed.iter().enumerate() {
+                let i = i as usize;
+                if self.local[i] == ACTIVE_MARK {
+                    self.local[i] = FREE;
+                    continue;
+                }
+                disp[a] += self.point_speed(i) * h;
+                self.free_flight(i, h);
+            }
+            k += w;
+            let dmax = disp.iter().fold(lists.free_speed * k as f64 * dt, |m, &d| m.max(d));
+            if dmax >= quarter {
+                break;
+            }
+        }
+        self.stats.epochs += 1;
+        self.stats.steps += k;
+        // particles without any neighbour: free flight over the whole epoch
+        let h = k as f64 * dt;
+        for &i in &lists.listed {
+            self.local[i as usize] = ACTIVE_MARK;
+        }
+        self.drift_unmarked(h);
+        for &i in &lists.listed {
+            self.local[i as usize] = FREE;
+        }
+        k
+    }
+
+    /// Exact free flight of particle `i` over time `h`.
+    #[inline]
+    fn free_flight(&mut self, i: usize, h: f64) {
+        let b = self.model.box_len;
+        let v = self.vel[i];
+        let x = &mut self.pos[i];
+        x[0] += v[0] * h;
+        x[1] += v[1] * h;
+        x[2] += v[2] * h;
+        wrap(x, b);
+        if i >= self.ns {
+            let k = i - self.ns;
+            self.axis[k] = rotate(self.axis[k], self.omega[k], h);
+        }
+    }
+
+    /// The particles active in the next window of duration `h`: every listed pair whose
+    /// surface gap `g` could close within the window, `g ≤ (S_i + S_j) h` with `S = |v| + L|ω|`
+    /// the largest point speed (exact bound for free flight), and then, transitively, every
+    /// neighbour of an active particle with `g ≤ (S_cap + S_j) h`, where `S_cap` bounds the
+    /// point speed an active particle can reach in collisions during the window:
+    /// `S_cap = √(3 e_max)(1/√m + L/√I)`, `e_max` the largest `m v² + I ω²` plus the elastic
+    /// energy `k δ²` still stored in contacts (a particle can at most collect the energy of
+    /// a three-particle cluster within a window shorter than a contact). Returns the active
+    /// ids (ascending) and `S_cap`.
+    fn activate(&mut self, lists: &Lists, h: f64, stored: f64) -> (Vec<u32>, f64) {
+        let nl = lists.listed.len();
+        if nl == 0 {
+            return (Vec::new(), 0.0);
+        }
+        let has_rods = self.axis.len() > 0;
+        let b = self.model.box_len;
+        let mut e_max = 0.0f64;
+        for &i in &lists.listed {
+            e_max = e_max.max(self.kinetic2(i as usize));
+        }
+        let lever = if has_rods { 1.0 + self.model.rod_half_length / self.model.rod_inertia.sqrt() } else { 1.0 };
+        let s_cap = (WAKE_CLUSTER * (e_max + stored)).sqrt() * lever;
+        let speed: Vec<f64> = lists.listed.iter().map(|&i| self.point_speed(i as usize)).collect();
+        let mut act = vec![false; nl];
+        let ns = self.ns;
+        let gap = |i: usize, j: usize, limit: f64| -> bool {
+            // cheap test on the centres first: g ≥ |Δx| − reach
+            let d = crate::dem::contact::min_image(self.pos[i], self.pos[j], b);
+            let r = dot(d, d).sqrt();
+            let kind = (i >= ns) as usize + (j >= ns) as usize;
+            if r - self.reach[kind] > limit {
+                return false;
+            }
+            if kind == 0 {
+                return true;
+            }
+            let bi = self.body_global(i);
+            let bj = self.body_global(j);
+            let g = crate::dem::contact::geometry(&bi, &bj, b);
+            g.dist - bi.radius - bj.radius <= limit
+        };
+        for (a, &i) in lists.listed.iter().enumerate() {
+            let i = i as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                if j < i {
+                    continue;
+                }
+                let bj = self.slot[j] as usize;
+                if act[a] && act[bj] {
+                    continue;
+                }
+                if gap(i, j, (speed[a] + speed[bj]) * h) {
+                    act[a] = true;
+                    act[bj] = true;
+                }
+            }
+        }
+        // closure: neighbours of active particles, with the capped speed
+        let mut queue: Vec<usize> = (0..nl).filter(|&a| act[a]).collect();
+        while let Some(a) = queue.pop() {
+            let i = lists.listed[a] as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                let bj = self.slot[j] as usize;
+                if act[bj] {
+                    continue;
+                }
+                if gap(i, j, (s_cap + speed[bj]) * h) {
+                    act[bj] = true;
+                    queue.push(bj);
+                }
+            }
+        }
+        let mut ids: Vec<u32> = (0..nl).filter(|&a| act[a]).map(|a| lists.listed[a]).collect();
+        ids.sort_unstable();
+        (ids, s_cap)
+    }
+
+    /// Compact arrays of the active set, with the pairs among active particles.
+    fn gather(&mut self, lists: &Lists, ids: &[u32]) -> Window {
+        let ns = self.ns;
+        for (l, &i) in ids.iter().enumerate() {
+            self.local[i as usize] = l as u32;
+        }
+        let a = ids.len();
+        let mut off = Vec::with_capacity(a + 1);
+        let mut nbr = Vec::new();
+        let mut gidx = Vec::new();
+        let mut touching = Vec::new();
+        off.push(0u32);
+        for &i in ids {
+            let i = i as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                let lj = self.local[j];
+                if lj != FREE && lj != ACTIVE_MARK {
+                    nbr.push(lj);
+                    gidx.push(e as u32);
+                    touching.push(lists.flags[e]);
+                }
+            }
+            off.push(nbr.len() as u32);
+        }
+        let has_rods = !self.axis.is_empty();
+        let pick = |src: &Vec<[f64; 3]>| -> Vec<[f64; 3]> {
+            if !has_rods {
+                return Vec::new();
+            }
+            ids.iter().map(|&i| if i as usize >= ns { src[i as usize - ns] } else { [0.0; 3] }).collect()
+        };
+        Window {
+            x: ids.iter().map(|&i| self.pos[i as usize]).collect(),
+            v: ids.iter().map(|&i| self.vel[i as usize]).collect(),
+            f: ids.iter().map(|&i| self.force[i as usize]).collect(),
+            u: pick(&self.axis),
+            w: pick(&self.omega),
+            t: pick(&self.torque),
+            is_rod: ids.iter().map(|&i| i as usize >= ns).collect(),
+            disp: vec![0.0; a],
+            ids: ids.to_vec(),
+            off,
+            nbr,
+            gidx,
+            touching,
+        }
+    }
+
+    /// Write a window's particles back (marking them `ACTIVE_MARK` until the dormant drift
+    /// has passed them), its contact flags and displacements.
+    fn scatter_window(&mut self, lists: &mut Lists, win: &Window, disp: &mut [f64]) {
+        let ns = self.ns;
+        for (l, &i) in win.ids.iter().enumerate() {
+            let i = i as usize;
+            self.pos[i] = win.x[l];
+            self.vel[i] = win.v[l];
+            self.force[i] = win.f[l];
+            if i >= ns {
+                self.axis[i - ns] = win.u[l];
+                self.omega[i - ns] = win.w[l];
+                self.torque[i - ns] = win.t[l];
+            }
+            disp[self.slot[i] as usize] += win.disp[l];
+            self.local[i] = ACTIVE_MARK;
+        }
+        for (e, &g) in win.gidx.iter().enumerate() {
+            lists.flags[g as usize] = win.touching[e];
+        }
+    }
+
+    /// Verlet lists of all pairs whose surfaces are closer than the skin, at the current
+    /// positions (sorted by partner index), with their contact flags.
+    fn build_lists(&mut self) -> Lists {
         let n = self.pos.len();
         let ns = self.ns;
         let b = self.model.box_len;
         let nr = n - ns;
-        let rod = Rod {
-            xi: 1.0,
-            radius: self.model.rod_radius,
-            length: 2.0 * self.model.rod_half_length,
-            inertia: self.model.rod_inertia,
-        };
+        let rod = Rod { xi: 1.0, radius: self.model.rod_radius, length: 2.0 * self.model.rod_half_length, inertia: self.model.rod_inertia };
         let cut = contact_range(ns, nr, &rod) + self.skin;
         let nc_max = (b / cut).floor() as usize;
         let nc_n = ((n as f64).cbrt().round() as usize).max(3);
         let nc = nc_max.min(nc_n);
+        let par = n >= PAR_MIN_BUILD;
         let lists: Vec<Vec<u32>> = if nc < 3 {
-            (0..n)
-                .into_par_iter()
-                .with_min_len(64)
-                .map(|i| {
-                    (0..n)
-                        .filter(|&j| j != i && self.listed(i, j))
-                        .map(|j| j as u32)
-                        .collect()
-                })
-                .collect()
+            (0..n).map(|i| (0..n).filter(|&j| j != i && self.listed_near(i, j)).map(|j| j as u32).collect()).collect()
         } else {
             let cell_of = |x: &[f64; 3]| -> usize {
                 let f = |c: f64| (((c / b) * nc as f64) as usize).min(nc - 1);
                 (f(x[0]) * nc + f(x[1])) * nc + f(x[2])
             };
-            let cells: Vec<u32> = self
-                .pos
-                .par_iter()
-                .with_min_len(CHUNK)
-                .map(|x| cell_of(x) as u32)
-                .collect();
+            let cells: Vec<u32> = self.pos.iter().map(|x| cell_of(x) as u32).collect();
             let mut start = vec![0u32; nc * nc * nc + 1];
             for &c in &cells {
                 start[c as usize + 1] += 1;
@@ -478,129 +730,68 @@ impl CpuSystem {
                 sorted[fill[c as usize] as usize] = i as u32;
                 fill[c as usize] += 1;
             }
-            let pos = &self.pos;
-            (0..n)
-                .into_par_iter()
-                .with_min_len(CHUNK)
-                .map(|i| {
-                    let c = cells[i] as usize;
-                    let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
-                    let mut out: Vec<u32> = Vec::new();
-                    for dx in [nc - 1, 0, 1] {
-                        for dy in [nc - 1, 0, 1] {
-                            for dz in [nc - 1, 0, 1] {
-                                let k =
-                                    (((cx + dx) % nc) * nc + (cy + dy) % nc) * nc + (cz + dz) % nc;
-                                for &j in &sorted[start[k] as usize..start[k + 1] as usize] {
-                                    let j = j as usize;
-                                    if j != i && self.listed_near(i, j, pos) {
-                                        out.push(j as u32);
-                                    }
+            let around = |c: usize| -> [usize; 3] { [if c == 0 { nc - 1 } else { c - 1 }, c, if c + 1 == nc { 0 } else { c + 1 }] };
+            let search = |i: usize| -> Vec<u32> {
+                let c = cells[i] as usize;
+                let (xs, ys, zs) = (around(c / (nc * nc)), around((c / nc) % nc), around(c % nc));
+                let mut out: Vec<u32> = Vec::new();
+                for &cx in &xs {
+                    for &cy in &ys {
+                        let row = (cx * nc + cy) * nc;
+                        for &cz in &zs {
+                            let k = row + cz;
+                            for &j in &sorted[start[k] as usize..start[k + 1] as usize] {
+                                let j = j as usize;
+                                if j != i && self.listed_near(i, j) {
+                                    out.push(j as u32);
                                 }
                             }
                         }
                     }
-                    out.sort_unstable();
-                    out
-                })
-                .collect()
-        };
-        // active set, ascending global index
-        let ids: Vec<u32> = (0..n as u32)
-            .filter(|&i| !lists[i as usize].is_empty())
-            .collect();
-        for &i in &ids {
-            debug_assert_eq!(self.local[i as usize], FREE);
-        }
-        for (l, &i) in ids.iter().enumerate() {
-            self.local[i as usize] = l as u32;
-        }
-        let lh = self.model.rod_half_length;
-        let free_speed = (0..n)
-            .into_par_iter()
-            .with_min_len(CHUNK)
-            .filter(|&i| lists[i].is_empty())
-            .map(|i| {
-                let v = self.vel[i];
-                let mut s = dot(v, v).sqrt();
-                if i >= ns {
-                    let w = self.omega[i - ns];
-                    s += lh * dot(w, w).sqrt();
                 }
-                s
-            })
-            .reduce(|| 0.0, f64::max);
-        let a = ids.len();
-        let mut off = Vec::with_capacity(a + 1);
+                out.sort_unstable();
+                out
+            };
+            if par { (0..n).into_par_iter().with_min_len(CHUNK).map(search).collect() } else { (0..n).map(search).collect() }
+        };
+        let mut off = Vec::with_capacity(n + 1);
         let mut nbr = Vec::new();
+        let mut listed = Vec::new();
+        let mut free_speed = 0.0f64;
         off.push(0u32);
-        for &i in &ids {
-            for &j in &lists[i as usize] {
-                nbr.push(self.local[j as usize]);
+        for (i, li) in lists.iter().enumerate() {
+            if li.is_empty() {
+                free_speed = free_speed.max(self.point_speed(i));
+            } else {
+                listed.push(i as u32);
+                nbr.extend_from_slice(li);
             }
             off.push(nbr.len() as u32);
         }
-        let has_rods = nr > 0;
-        let x: Vec<[f64; 3]> = ids.iter().map(|&i| self.pos[i as usize]).collect();
-        let v: Vec<[f64; 3]> = ids.iter().map(|&i| self.vel[i as usize]).collect();
-        let f: Vec<[f64; 3]> = ids.iter().map(|&i| self.force[i as usize]).collect();
-        let is_rod: Vec<bool> = ids.iter().map(|&i| i as usize >= ns).collect();
-        let pick = |src: &Vec<[f64; 3]>| -> Vec<[f64; 3]> {
-            if !has_rods {
-                return Vec::new();
-            }
-            ids.iter()
-                .map(|&i| {
-                    if i as usize >= ns {
-                        src[i as usize - ns]
-                    } else {
-                        [0.0; 3]
-                    }
-                })
-                .collect()
-        };
-        let (u, w, t) = (pick(&self.axis), pick(&self.omega), pick(&self.torque));
-        let mut ep = Epoch {
-            ids,
-            x,
-            v,
-            f,
-            u,
-            w,
-            t,
-            is_rod,
-            disp: vec![0.0; a],
-            touching: Vec::new(),
-            off,
-            nbr,
-            free_speed,
-        };
-        // Contact flags from the current geometry (= that of the last force evaluation).
-        let mut flags = Vec::with_capacity(ep.nbr.len());
-        for l in 0..a {
-            for e in ep.off[l] as usize..ep.off[l + 1] as usize {
-                let m = ep.nbr[e] as usize;
-                let (lo, hi) = if l < m { (l, m) } else { (m, l) };
-                flags.push(
-                    self.pair(&ep.x, &ep.v, &ep.u, &ep.w, &ep.is_rod, lo, hi)
-                        .is_some(),
-                );
+        // contact flags from the current geometry (= that of the last force evaluation)
+        let mut flags = vec![false; nbr.len()];
+        for &i in &listed {
+            let i = i as usize;
+            for e in off[i] as usize..off[i + 1] as usize {
+                let j = nbr[e] as usize;
+                let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+                let (a, c) = (self.body_global(lo), self.body_global(hi));
+                flags[e] = if !a.rod && !c.rod {
+                    sphere_pair_force(a.x, a.v, c.x, c.v, 2.0 * self.model.sphere_radius, b, self.gamma_ss, self.law.k).is_some()
+                } else {
+                    pair_force(&a, &c, b, &self.law).is_some()
+                };
             }
         }
-        ep.touching = flags;
-        ep
+        Lists { off, nbr, flags, listed, free_speed }
     }
 
     /// Is the pair (i, j) within the skin (surface gap < s)? Exact segment distance.
-    fn listed(&self, i: usize, j: usize) -> bool {
-        self.listed_near(i, j, &self.pos)
-    }
-
     #[inline]
-    fn listed_near(&self, i: usize, j: usize, pos: &[[f64; 3]]) -> bool {
+    fn listed_near(&self, i: usize, j: usize) -> bool {
         let ns = self.ns;
         let b = self.model.box_len;
-        let d = crate::dem::contact::min_image(pos[i], pos[j], b);
+        let d = crate::dem::contact::min_image(self.pos[i], self.pos[j], b);
         let r2 = dot(d, d);
         let kind = (i >= ns) as usize + (j >= ns) as usize;
         let reach = self.reach[kind] + self.skin;
@@ -620,83 +811,42 @@ impl CpuSystem {
         let m = &self.model;
         if i >= self.ns {
             let k = i - self.ns;
-            Body {
-                x: self.pos[i],
-                v: self.vel[i],
-                u: self.axis[k],
-                w: self.omega[k],
-                half_len: m.rod_half_length,
-                radius: m.rod_radius,
-                rod: true,
-            }
+            Body { x: self.pos[i], v: self.vel[i], u: self.axis[k], w: self.omega[k], half_len: m.rod_half_length, radius: m.rod_radius, rod: true }
         } else {
-            Body {
-                x: self.pos[i],
-                v: self.vel[i],
-                u: [0.0, 0.0, 1.0],
-                w: [0.0; 3],
-                half_len: 0.0,
-                radius: m.sphere_radius,
-                rod: false,
-            }
+            Body { x: self.pos[i], v: self.vel[i], u: [0.0, 0.0, 1.0], w: [0.0; 3], half_len: 0.0, radius: m.sphere_radius, rod: false }
         }
     }
 
-    /// Write the epoch's particles back and mark them free again.
-    fn scatter(&mut self, ep: &Epoch) {
-        let ns = self.ns;
-        for (l, &i) in ep.ids.iter().enumerate() {
-            let i = i as usize;
-            self.pos[i] = ep.x[l];
-            self.vel[i] = ep.v[l];
-            self.force[i] = ep.f[l];
-            if i >= ns {
-                self.axis[i - ns] = ep.u[l];
-                self.omega[i - ns] = ep.w[l];
-                self.torque[i - ns] = ep.t[l];
-            }
-            self.local[i] = FREE;
-        }
-    }
-
-    /// Free flight over time `h` of the particles that are not in the epoch's active set
-    /// (call before [`Self::scatter`], while `local` marks the active ones).
-    fn drift_free(&mut self, h: f64) {
+    /// Free flight over time `h` of every particle not marked (`local[i] == FREE`).
+    fn drift_unmarked(&mut self, h: f64) {
         if h == 0.0 {
             return;
         }
         let b = self.model.box_len;
         let ns = self.ns;
-        let CpuSystem {
-            pos,
-            vel,
-            axis,
-            omega,
-            local,
-            ..
-        } = self;
+        let par = self.pos.len() >= PAR_MIN_BUILD;
+        let CpuSystem { pos, vel, axis, omega, local, .. } = self;
         let local = &*local;
-        pos.par_iter_mut()
-            .zip(vel.par_iter())
-            .enumerate()
-            .with_min_len(CHUNK)
-            .for_each(|(i, (x, v))| {
-                if local[i] == FREE {
-                    x[0] += v[0] * h;
-                    x[1] += v[1] * h;
-                    x[2] += v[2] * h;
-                    wrap(x, b);
-                }
-            });
-        axis.par_iter_mut()
-            .zip(omega.par_iter())
-            .enumerate()
-            .with_min_len(CHUNK)
-            .for_each(|(k, (u, w))| {
-                if local[ns + k] == FREE {
-                    *u = rotate(*u, *w, h);
-                }
-            });
+        let fx = |(i, (x, v)): (usize, (&mut [f64; 3], &[f64; 3]))| {
+            if local[i] == FREE {
+                x[0] += v[0] * h;
+                x[1] += v[1] * h;
+                x[2] += v[2] * h;
+                wrap(x, b);
+            }
+        };
+        let fu = |(k, (u, w)): (usize, (&mut [f64; 3], &[f64; 3]))| {
+            if local[ns + k] == FREE {
+                *u = rotate(*u, *w, h);
+            }
+        };
+        if par {
+            pos.par_iter_mut().zip(vel.par_iter()).enumerate().with_min_len(CHUNK).for_each(fx);
+            axis.par_iter_mut().zip(omega.par_iter()).enumerate().with_min_len(CHUNK).for_each(fu);
+        } else {
+            pos.iter_mut().zip(vel.iter()).enumerate().for_each(fx);
+            axis.iter_mut().zip(omega.iter()).enumerate().for_each(fu);
+        }
     }
 
     #[inline(always)]
@@ -760,10 +910,10 @@ impl CpuSystem {
 
     /// Forces and torques of the active set at its current positions and velocities;
     /// updates the contact flags and counts contacts that began.
-    fn forces(&self, ep: &mut Epoch) -> ForceStats {
+    fn forces(&self, ep: &mut Window) -> ForceStats {
         let a = ep.ids.len();
         let has_rods = !ep.u.is_empty();
-        let Epoch {
+        let Window {
             x,
             v,
             f,
@@ -857,7 +1007,7 @@ impl CpuSystem {
     }
 
     /// One velocity-Verlet step of the active set.
-    fn one_step(&self, ep: &mut Epoch, dt: f64, lh: f64) -> ForceStats {
+    fn one_step(&self, ep: &mut Window, dt: f64, lh: f64) -> ForceStats {
         let b = self.model.box_len;
         let hdt = 0.5 * dt;
         let hi = 0.5 * dt * self.law.inv_inertia;
