@@ -81,7 +81,7 @@ fn resumed_run_is_bitwise_identical() {
         notes: vec![],
     };
     run(&mut sys, &setup, DriverState::fresh(), &mut |_| true).unwrap();
-    // interrupted after 120 progress events (120 000 steps, t ≈ 4), then resumed
+    // interrupted after 20 progress events (100 000 of ~200 000 steps), then resumed
     let part = dir.path().join("part");
     let mut sys = CpuSystem::new(&m, &st0, sc.skin).unwrap();
     let setup2 = RunSetup {
@@ -95,7 +95,7 @@ fn resumed_run_is_bitwise_identical() {
         if matches!(ev, Event::Progress { .. }) {
             k += 1;
         }
-        k < 120
+        k < 20
     });
     assert!(e.unwrap_err().to_string().contains("--resume"));
     let ck = load_checkpoint(&part).unwrap();

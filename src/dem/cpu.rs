@@ -141,9 +141,36 @@ pub struct CpuSystem {
 struct Lists {
     off: Vec<u32>,
     nbr: Vec<u32>,
+    /// Owner `i` of each entry `(i → j)`.
+    owner: Vec<u32>,
+    /// Index of the reverse entry `(j → i)`.
+    twin: Vec<u32>,
     flags: Vec<bool>,
     listed: Vec<u32>,
-    free_speed: f64,
+}
+
+/// Per-epoch bookkeeping of the activity windows.
+struct Schedule {
+    /// Step (within the epoch) at which each particle's stored position is current.
+    kref: Vec<u64>,
+    /// Largest point speed `|v| + L|ω|` of each particle (constant while dormant).
+    speed: Vec<f64>,
+    /// Displacement bound of each particle at step `kref`.
+    disp_ref: Vec<f64>,
+    /// Version of each canonical pair entry's schedule (stale bucket entries are skipped).
+    stamp: Vec<u32>,
+    /// Pairs to evaluate at the start of each window.
+    buckets: Vec<Vec<(u32, u32)>>,
+    /// Particles active in the last window.
+    prev_active: Vec<u32>,
+    /// Scratch marks.
+    mark: Vec<bool>,
+    /// Largest `m v² + I ω²` seen this epoch.
+    e_max: f64,
+    /// Dormant displacement bound `max(disp_ref − S kref Δt)` …
+    a_bound: f64,
+    /// … plus `max S` times `k Δt`.
+    s_bound: f64,
 }
 
 /// Per-window compact arrays of the active particles (local index `l`, ascending global id).
@@ -241,18 +268,20 @@ impl CpuSystem {
         s.torque = vec![[0.0; 3]; nr];
         s.local = vec![FREE; n];
         s.slot = vec![FREE; n];
-        let mut lists = s.build_lists();
+        let lists = s.build_lists();
         let ids = lists.listed.clone();
         let mut win = s.gather(&lists, &ids);
         let fs = s.forces(&mut win);
         s.last_contacts = fs.contacts;
         s.last_max_overlap = fs.max_overlap;
         s.peak_overlap = fs.max_overlap;
-        for (a, &i) in lists.listed.iter().enumerate() {
-            s.slot[i as usize] = a as u32;
+        for (l, &i) in ids.iter().enumerate() {
+            let i = i as usize;
+            s.force[i] = win.f[l];
+            if i >= ns {
+                s.torque[i - ns] = win.t[l];
+            }
         }
-        let mut disp = vec![0.0; lists.listed.len()];
-        s.scatter_window(&mut lists, &win, &mut disp);
         for &i in &ids {
             s.local[i as usize] = FREE;
         }
@@ -457,8 +486,10 @@ impl CpuSystem {
         e
     }
 
-    /// One epoch of at most `budget` steps: Verlet lists, then windows of `WINDOW` steps in
-    /// which only the particles that can touch something are integrated.
+    /// One epoch of at most `budget` steps: Verlet lists, then windows of `W` steps in which
+    /// only the particles that can touch something are integrated (see [`Self::activate`]).
+    /// Dormant particles are in free flight; their positions are advanced lazily from the
+    /// step `kref` at which they were last synchronised.
     fn epoch(&mut self, budget: u64) -> u64 {
         let dt = self.model.dt;
         let lh = self.model.rod_half_length;
@@ -466,25 +497,79 @@ impl CpuSystem {
         let t0 = std::time::Instant::now();
         let mut lists = self.build_lists();
         self.stats.build_seconds += t0.elapsed().as_secs_f64();
-        let nl = lists.listed.len();
-        for (a, &i) in lists.listed.iter().enumerate() {
-            self.slot[i as usize] = a as u32;
-        }
-        let max_free = if lists.free_speed > 0.0 { ((quarter / (lists.free_speed * dt)).floor() as u64).max(1) } else { u64::MAX };
+        let n = self.pos.len();
+        let mut sc = Schedule {
+            kref: vec![0; n],
+            speed: (0..n).map(|i| self.point_speed(i)).collect(),
+            stamp: vec![0; lists.nbr.len()],
+            buckets: Vec::new(),
+            prev_active: Vec::new(),
+            mark: vec![false; n],
+            disp_ref: vec![0.0; n],
+            e_max: (0..n).map(|i| self.kinetic2(i)).fold(0.0, f64::max),
+            a_bound: 0.0,
+            s_bound: 0.0,
+        };
+        sc.s_bound = sc.speed.iter().cloned().fold(0.0, f64::max);
+        let lever = if self.axis.is_empty() {
+            1.0
+        } else {
+            1.0 + lh / self.model.rod_inertia.sqrt()
+        };
+        let stored0 = self.law.k * self.last_max_overlap * self.last_max_overlap;
+        // window length: nobody may move more than s/4 within one window
+        let cap0 = 2.0 * (WAKE_CLUSTER * (sc.e_max + stored0)).sqrt() * lever;
+        let w = if cap0 > 0.0 {
+            WINDOW.min(((quarter / (cap0 * dt)).floor() as u64).max(1))
+        } else {
+            WINDOW
+        };
+        // The lists stay valid while every pair not listed (gap ≥ s) keeps a positive gap:
+        // d_i + d_j < s for the displacement bounds d; checked at window ends, so keep one
+        // window's motion (≤ S_cap W Δt ≤ s/4) in reserve: end when max d ≥ s/2 − S_cap W Δt.
+        let guard = cap0 * w as f64 * dt;
+        let half = 0.5 * self.skin - guard;
+        let max_free = if sc.s_bound > 0.0 {
+            ((half / (sc.s_bound * dt)).floor() as u64).max(1)
+        } else {
+            u64::MAX
+        };
         let budget = budget.min(max_free);
-        let mut disp = vec![0.0f64; nl];
+        sc.buckets = vec![Vec::new(); (budget / w + 2) as usize];
+        // every listed pair: evaluate now, schedule its first check
+        for &i in &lists.listed {
+            let i = i as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                if j > i && self.schedule_pair(&mut sc, e, i, j, 0, w, dt, 0.0) {
+                    // may touch in the first window: due now
+                    sc.stamp[e] = sc.stamp[e].wrapping_add(1);
+                    let st = sc.stamp[e];
+                    sc.buckets[0].push((e as u32, st));
+                }
+            }
+        }
         let mut k = 0u64;
-        let mut stored = self.law.k * self.last_max_overlap * self.last_max_overlap;
+        let mut stored = stored0;
         while k < budget {
+            let wl = w.min(budget - k);
             let t0 = std::time::Instant::now();
-            let (active, s_cap) = self.activate(&lists, (WINDOW.min(budget - k)) as f64 * dt, stored);
+            let s_cap = (WAKE_CLUSTER * (sc.e_max + stored)).sqrt() * lever;
+            let active = self.activate(&lists, &mut sc, k, w, wl, dt, s_cap);
             self.stats.activate_seconds += t0.elapsed().as_secs_f64();
-            // keep the window short enough that nobody moves more than s/4 in it
-            let w_max = if s_cap > 0.0 { ((quarter / (s_cap * dt)).floor() as u64).max(1) } else { WINDOW };
-            let w = WINDOW.min(budget - k).min(w_max);
+            // bring the active particles to step k
+            for &i in &active {
+                let i = i as usize;
+                let h = (k - sc.kref[i]) as f64 * dt;
+                if h > 0.0 {
+                    self.free_flight(i, h);
+                    sc.disp_ref[i] += sc.speed[i] * h;
+                }
+                sc.kref[i] = k;
+            }
             let mut win = self.gather(&lists, &active);
             let mut wmax = 0.0f64;
-            for _ in 0..w {
+            for _ in 0..wl {
                 let fs = self.one_step(&mut win, dt, lh);
                 self.collisions += fs.new_contacts;
                 self.last_contacts = fs.contacts;
@@ -497,35 +582,41 @@ impl CpuSystem {
                 self.last_max_overlap = 0.0;
             }
             stored = self.law.k * wmax * wmax;
-            self.stats.active_particle_steps += w * active.len() as u64;
-            self.scatter_window(&mut lists, &win, &mut disp);
-            // dormant listed particles: free flight over the window
-            let h = w as f64 * dt;
-            for (a, &i) in lists.listed.iter().enumerate() {
-                let i = i as usize;
-                if self.local[i] == ACTIVE_MARK {
-                    self.local[i] = FREE;
-                    continue;
-                }
-                disp[a] += self.point_speed(i) * h;
-                self.free_flight(i, h);
-            }
-            k += w;
-            let dmax = disp.iter().fold(lists.free_speed * k as f64 * dt, |m, &d| m.max(d));
-            if dmax >= quarter {
+            self.stats.active_particle_steps += wl * active.len() as u64;
+            k += wl;
+            // write back; the active particles are synchronised at step k
+            let mut dmax = 0.0f64;
+            self.scatter_window(&mut lists, &win, &mut sc, k, dt, &mut dmax);
+            sc.prev_active = active;
+            let dormant = sc.a_bound + sc.s_bound * k as f64 * dt;
+            if dmax.max(dormant) >= half {
                 break;
             }
         }
         self.stats.epochs += 1;
         self.stats.steps += k;
-        // particles without any neighbour: free flight over the whole epoch
-        let h = k as f64 * dt;
-        for &i in &lists.listed {
-            self.local[i as usize] = ACTIVE_MARK;
-        }
-        self.drift_unmarked(h);
-        for &i in &lists.listed {
-            self.local[i as usize] = FREE;
+        // everybody to step k
+        let (kref, b, ns) = (&sc.kref, self.model.box_len, self.ns);
+        let CpuSystem {
+            pos,
+            vel,
+            axis,
+            omega,
+            ..
+        } = self;
+        for i in 0..pos.len() {
+            let h = (k - kref[i]) as f64 * dt;
+            if h > 0.0 {
+                let v = vel[i];
+                let x = &mut pos[i];
+                x[0] += v[0] * h;
+                x[1] += v[1] * h;
+                x[2] += v[2] * h;
+                wrap(x, b);
+                if i >= ns {
+                    axis[i - ns] = rotate(axis[i - ns], omega[i - ns], h);
+                }
+            }
         }
         k
     }
@@ -546,83 +637,175 @@ impl CpuSystem {
         }
     }
 
-    /// The particles active in the next window of duration `h`: every listed pair whose
-    /// surface gap `g` could close within the window, `g ≤ (S_i + S_j) h` with `S = |v| + L|ω|`
-    /// the largest point speed (exact bound for free flight), and then, transitively, every
-    /// neighbour of an active particle with `g ≤ (S_cap + S_j) h`, where `S_cap` bounds the
-    /// point speed an active particle can reach in collisions during the window:
-    /// `S_cap = √(3 e_max)(1/√m + L/√I)`, `e_max` the largest `m v² + I ω²` plus the elastic
-    /// energy `k δ²` still stored in contacts (a particle can at most collect the energy of
-    /// a three-particle cluster within a window shorter than a contact). Returns the active
-    /// ids (ascending) and `S_cap`.
-    fn activate(&mut self, lists: &Lists, h: f64, stored: f64) -> (Vec<u32>, f64) {
-        let nl = lists.listed.len();
-        if nl == 0 {
-            return (Vec::new(), 0.0);
+    /// Body of particle `i` extrapolated in free flight to step `k` (without moving it).
+    #[inline]
+    fn body_at(&self, i: usize, sc: &Schedule, k: u64, dt: f64) -> Body {
+        let mut bd = self.body_global(i);
+        let h = (k - sc.kref[i]) as f64 * dt;
+        if h > 0.0 {
+            for c in 0..3 {
+                bd.x[c] += bd.v[c] * h;
+            }
+            wrap(&mut bd.x, self.model.box_len);
+            if bd.rod {
+                bd.u = rotate(bd.u, bd.w, h);
+            }
         }
-        let has_rods = self.axis.len() > 0;
+        bd
+    }
+
+    /// Surface gap of the pair at step `k` (free-flight positions; units of `d`).
+    #[inline]
+    fn gap_at(&self, i: usize, j: usize, sc: &Schedule, k: u64, dt: f64, limit: f64) -> f64 {
+        let (bi, bj) = (self.body_at(i, sc, k, dt), self.body_at(j, sc, k, dt));
         let b = self.model.box_len;
-        let mut e_max = 0.0f64;
-        for &i in &lists.listed {
-            e_max = e_max.max(self.kinetic2(i as usize));
+        let d = crate::dem::contact::min_image(bi.x, bj.x, b);
+        let r = dot(d, d).sqrt();
+        let kind = bi.rod as usize + bj.rod as usize;
+        let lower = r - self.reach[kind];
+        if kind == 0 || lower > limit {
+            return lower;
         }
-        let lever = if has_rods { 1.0 + self.model.rod_half_length / self.model.rod_inertia.sqrt() } else { 1.0 };
-        let s_cap = (WAKE_CLUSTER * (e_max + stored)).sqrt() * lever;
-        let speed: Vec<f64> = lists.listed.iter().map(|&i| self.point_speed(i as usize)).collect();
-        let mut act = vec![false; nl];
-        let ns = self.ns;
-        let gap = |i: usize, j: usize, limit: f64| -> bool {
-            // cheap test on the centres first: g ≥ |Δx| − reach
-            let d = crate::dem::contact::min_image(self.pos[i], self.pos[j], b);
-            let r = dot(d, d).sqrt();
-            let kind = (i >= ns) as usize + (j >= ns) as usize;
-            if r - self.reach[kind] > limit {
-                return false;
+        crate::dem::contact::geometry(&bi, &bj, b).dist - bi.radius - bj.radius
+    }
+
+    /// Evaluate a pair of dormant particles at window start `k` and put it into the bucket
+    /// of the window before the first one in which it could touch (gap `g`, closing speed
+    /// at most `S_i + S_j`: no contact before step `k + g/((S_i+S_j) Δt)`). Returns whether
+    /// it may touch within the coming window of `w` steps (plus `extra` closing speed).
+    #[allow(clippy::too_many_arguments)]
+    fn schedule_pair(
+        &self,
+        sc: &mut Schedule,
+        e: usize,
+        i: usize,
+        j: usize,
+        k: u64,
+        w: u64,
+        dt: f64,
+        extra: f64,
+    ) -> bool {
+        let s = sc.speed[i] + sc.speed[j] + extra;
+        let h = w as f64 * dt;
+        let g = self.gap_at(i, j, sc, k, dt, s * h);
+        if g <= s * h {
+            return true;
+        }
+        if extra == 0.0 && s > 0.0 {
+            let k_touch = k as f64 + g / (s * dt);
+            let b = ((k_touch / w as f64).floor() as i64 - 1).max((k / w) as i64 + 1) as usize;
+            sc.stamp[e] = sc.stamp[e].wrapping_add(1);
+            if b < sc.buckets.len() {
+                sc.buckets[b].push((e as u32, sc.stamp[e]));
             }
-            if kind == 0 {
-                return true;
-            }
-            let bi = self.body_global(i);
-            let bj = self.body_global(j);
-            let g = crate::dem::contact::geometry(&bi, &bj, b);
-            g.dist - bi.radius - bj.radius <= limit
+        }
+        false
+    }
+
+    /// The particles active in the window starting at step `k` (duration `wl` steps): the
+    /// pairs due in this window's bucket and all pairs of the particles active in the last
+    /// window are evaluated with the free-flight bound `g ≤ (S_i + S_j) W Δt`
+    /// (`S = |v| + L|ω|`, the largest point speed; exact while both fly freely); then,
+    /// transitively, every neighbour `j` of an active particle with `g ≤ (S_cap + S_j) W Δt`,
+    /// where `S_cap = √(3 e_max)(1/√m + L/√I)` bounds the point speed an active particle can
+    /// reach in collisions during the window (`e_max` the largest `m v² + I ω²` plus the
+    /// elastic energy `k δ²` stored in contacts: within a window shorter than a contact a
+    /// particle can at most collect the energy of a three-particle cluster). Pairs that are
+    /// not activated are rescheduled. Returns the active ids in ascending order.
+    #[allow(clippy::too_many_arguments)]
+    fn activate(
+        &mut self,
+        lists: &Lists,
+        sc: &mut Schedule,
+        k: u64,
+        w: u64,
+        wl: u64,
+        dt: f64,
+        s_cap: f64,
+    ) -> Vec<u32> {
+        let _ = wl;
+        let wi = (k / w) as usize;
+        let mut act: Vec<u32> = Vec::new();
+        let due = if wi < sc.buckets.len() {
+            std::mem::take(&mut sc.buckets[wi])
+        } else {
+            Vec::new()
         };
-        for (a, &i) in lists.listed.iter().enumerate() {
+        let prev = std::mem::take(&mut sc.prev_active);
+        // a. pairs due now (skip those involving a particle active last window: b. covers them)
+        let mut prev_set: Vec<bool> = Vec::new();
+        if !prev.is_empty() {
+            prev_set = vec![false; self.pos.len()];
+            for &i in &prev {
+                prev_set[i as usize] = true;
+            }
+        }
+        let in_prev = |i: usize| !prev_set.is_empty() && prev_set[i];
+        for (e, st) in due {
+            let e = e as usize;
+            if sc.stamp[e] != st {
+                continue;
+            }
+            let (i, j) = (lists.owner[e] as usize, lists.nbr[e] as usize);
+            if in_prev(i) || in_prev(j) {
+                continue;
+            }
+            if self.schedule_pair(sc, e, i, j, k, w, dt, 0.0) {
+                for q in [i, j] {
+                    if !sc.mark[q] {
+                        sc.mark[q] = true;
+                        act.push(q as u32);
+                    }
+                }
+            }
+        }
+        // b. all pairs of last window's active particles, with their new speeds
+        for &i in &prev {
             let i = i as usize;
             for e in lists.off[i] as usize..lists.off[i + 1] as usize {
                 let j = lists.nbr[e] as usize;
-                if j < i {
-                    continue;
+                let (lo, hi, ep) = if i < j {
+                    (i, j, e)
+                } else {
+                    (j, i, lists.twin[e] as usize)
+                };
+                if in_prev(j) && j < i {
+                    continue; // evaluated from j's side
                 }
-                let bj = self.slot[j] as usize;
-                if act[a] && act[bj] {
-                    continue;
-                }
-                if gap(i, j, (speed[a] + speed[bj]) * h) {
-                    act[a] = true;
-                    act[bj] = true;
+                if self.schedule_pair(sc, ep, lo, hi, k, w, dt, 0.0) {
+                    for q in [lo, hi] {
+                        if !sc.mark[q] {
+                            sc.mark[q] = true;
+                            act.push(q as u32);
+                        }
+                    }
                 }
             }
         }
-        // closure: neighbours of active particles, with the capped speed
-        let mut queue: Vec<usize> = (0..nl).filter(|&a| act[a]).collect();
-        while let Some(a) = queue.pop() {
-            let i = lists.listed[a] as usize;
+        // closure with the capped speed
+        let mut head = 0;
+        while head < act.len() {
+            let i = act[head] as usize;
+            head += 1;
             for e in lists.off[i] as usize..lists.off[i + 1] as usize {
                 let j = lists.nbr[e] as usize;
-                let bj = self.slot[j] as usize;
-                if act[bj] {
+                if sc.mark[j] {
                     continue;
                 }
-                if gap(i, j, (s_cap + speed[bj]) * h) {
-                    act[bj] = true;
-                    queue.push(bj);
+                let (lo, hi) = if i < j { (i, j) } else { (j, i) };
+                let s = s_cap + sc.speed[j];
+                let h = w as f64 * dt;
+                if self.gap_at(lo, hi, sc, k, dt, s * h) <= s * h {
+                    sc.mark[j] = true;
+                    act.push(j as u32);
                 }
             }
         }
-        let mut ids: Vec<u32> = (0..nl).filter(|&a| act[a]).map(|a| lists.listed[a]).collect();
-        ids.sort_unstable();
-        (ids, s_cap)
+        for &i in &act {
+            sc.mark[i as usize] = false;
+        }
+        act.sort_unstable();
+        act
     }
 
     /// Compact arrays of the active set, with the pairs among active particles.
@@ -655,7 +838,15 @@ impl CpuSystem {
             if !has_rods {
                 return Vec::new();
             }
-            ids.iter().map(|&i| if i as usize >= ns { src[i as usize - ns] } else { [0.0; 3] }).collect()
+            ids.iter()
+                .map(|&i| {
+                    if i as usize >= ns {
+                        src[i as usize - ns]
+                    } else {
+                        [0.0; 3]
+                    }
+                })
+                .collect()
         };
         Window {
             x: ids.iter().map(|&i| self.pos[i as usize]).collect(),
@@ -674,9 +865,18 @@ impl CpuSystem {
         }
     }
 
-    /// Write a window's particles back (marking them `ACTIVE_MARK` until the dormant drift
-    /// has passed them), its contact flags and displacements.
-    fn scatter_window(&mut self, lists: &mut Lists, win: &Window, disp: &mut [f64]) {
+    /// Write a window's particles back with their contact flags; update the particles'
+    /// speeds, the energy bound and the displacement bounds (`dmax`: largest displacement
+    /// bound among the window's particles).
+    fn scatter_window(
+        &mut self,
+        lists: &mut Lists,
+        win: &Window,
+        sc: &mut Schedule,
+        k: u64,
+        dt: f64,
+        dmax: &mut f64,
+    ) {
         let ns = self.ns;
         for (l, &i) in win.ids.iter().enumerate() {
             let i = i as usize;
@@ -688,8 +888,17 @@ impl CpuSystem {
                 self.omega[i - ns] = win.w[l];
                 self.torque[i - ns] = win.t[l];
             }
-            disp[self.slot[i] as usize] += win.disp[l];
-            self.local[i] = ACTIVE_MARK;
+            self.local[i] = FREE;
+            let s = self.point_speed(i);
+            sc.speed[i] = s;
+            sc.e_max = sc.e_max.max(self.kinetic2(i));
+            // displacement bound: that at the window start plus the window's own
+            let d = sc.disp_ref[i] + win.disp[l];
+            sc.disp_ref[i] = d;
+            sc.kref[i] = k;
+            sc.a_bound = sc.a_bound.max(d - s * k as f64 * dt);
+            sc.s_bound = sc.s_bound.max(s);
+            *dmax = dmax.max(d);
         }
         for (e, &g) in win.gidx.iter().enumerate() {
             lists.flags[g as usize] = win.touching[e];
@@ -703,14 +912,27 @@ impl CpuSystem {
         let ns = self.ns;
         let b = self.model.box_len;
         let nr = n - ns;
-        let rod = Rod { xi: 1.0, radius: self.model.rod_radius, length: 2.0 * self.model.rod_half_length, inertia: self.model.rod_inertia };
+        let rod = Rod {
+            xi: 1.0,
+            radius: self.model.rod_radius,
+            length: 2.0 * self.model.rod_half_length,
+            inertia: self.model.rod_inertia,
+        };
         let cut = contact_range(ns, nr, &rod) + self.skin;
         let nc_max = (b / cut).floor() as usize;
         let nc_n = ((n as f64).cbrt().round() as usize).max(3);
         let nc = nc_max.min(nc_n);
         let par = n >= PAR_MIN_BUILD;
-        let lists: Vec<Vec<u32>> = if nc < 3 {
-            (0..n).map(|i| (0..n).filter(|&j| j != i && self.listed_near(i, j)).map(|j| j as u32).collect()).collect()
+        // forward neighbours (j > i) of every particle
+        let fwd: Vec<Vec<u32>> = if nc < 3 {
+            (0..n)
+                .map(|i| {
+                    (i + 1..n)
+                        .filter(|&j| self.listed_near(i, j))
+                        .map(|j| j as u32)
+                        .collect()
+                })
+                .collect()
         } else {
             let cell_of = |x: &[f64; 3]| -> usize {
                 let f = |c: f64| (((c / b) * nc as f64) as usize).min(nc - 1);
@@ -730,7 +952,13 @@ impl CpuSystem {
                 sorted[fill[c as usize] as usize] = i as u32;
                 fill[c as usize] += 1;
             }
-            let around = |c: usize| -> [usize; 3] { [if c == 0 { nc - 1 } else { c - 1 }, c, if c + 1 == nc { 0 } else { c + 1 }] };
+            let around = |c: usize| -> [usize; 3] {
+                [
+                    if c == 0 { nc - 1 } else { c - 1 },
+                    c,
+                    if c + 1 == nc { 0 } else { c + 1 },
+                ]
+            };
             let search = |i: usize| -> Vec<u32> {
                 let c = cells[i] as usize;
                 let (xs, ys, zs) = (around(c / (nc * nc)), around((c / nc) % nc), around(c % nc));
@@ -742,31 +970,68 @@ impl CpuSystem {
                             let k = row + cz;
                             for &j in &sorted[start[k] as usize..start[k + 1] as usize] {
                                 let j = j as usize;
-                                if j != i && self.listed_near(i, j) {
+                                if j > i && self.listed_near(i, j) {
                                     out.push(j as u32);
                                 }
                             }
                         }
                     }
                 }
-                out.sort_unstable();
                 out
             };
-            if par { (0..n).into_par_iter().with_min_len(CHUNK).map(search).collect() } else { (0..n).map(search).collect() }
-        };
-        let mut off = Vec::with_capacity(n + 1);
-        let mut nbr = Vec::new();
-        let mut listed = Vec::new();
-        let mut free_speed = 0.0f64;
-        off.push(0u32);
-        for (i, li) in lists.iter().enumerate() {
-            if li.is_empty() {
-                free_speed = free_speed.max(self.point_speed(i));
+            if par {
+                (0..n)
+                    .into_par_iter()
+                    .with_min_len(CHUNK)
+                    .map(search)
+                    .collect()
             } else {
-                listed.push(i as u32);
-                nbr.extend_from_slice(li);
+                (0..n).map(search).collect()
             }
-            off.push(nbr.len() as u32);
+        };
+        // symmetric CSR, each list sorted by partner index
+        let mut deg = vec![0u32; n + 1];
+        for (i, f) in fwd.iter().enumerate() {
+            deg[i + 1] += f.len() as u32;
+            for &j in f {
+                deg[j as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            deg[i + 1] += deg[i];
+        }
+        let off = deg;
+        let mut fillp: Vec<u32> = off[..n].to_vec();
+        let mut nbr = vec![0u32; off[n] as usize];
+        for (i, f) in fwd.iter().enumerate() {
+            for &j in f {
+                nbr[fillp[i] as usize] = j;
+                fillp[i] += 1;
+                nbr[fillp[j as usize] as usize] = i as u32;
+                fillp[j as usize] += 1;
+            }
+        }
+        let mut listed = Vec::new();
+        for i in 0..n {
+            let (o0, o1) = (off[i] as usize, off[i + 1] as usize);
+            if o1 > o0 {
+                nbr[o0..o1].sort_unstable();
+                listed.push(i as u32);
+            }
+        }
+        let mut owner = vec![0u32; nbr.len()];
+        let mut twin = vec![0u32; nbr.len()];
+        for &i in &listed {
+            let i = i as usize;
+            for e in off[i] as usize..off[i + 1] as usize {
+                owner[e] = i as u32;
+                let j = nbr[e] as usize;
+                let (o0, o1) = (off[j] as usize, off[j + 1] as usize);
+                let p = nbr[o0..o1]
+                    .binary_search(&(i as u32))
+                    .expect("Verlet lists are symmetric");
+                twin[e] = (o0 + p) as u32;
+            }
         }
         // contact flags from the current geometry (= that of the last force evaluation)
         let mut flags = vec![false; nbr.len()];
@@ -774,16 +1039,37 @@ impl CpuSystem {
             let i = i as usize;
             for e in off[i] as usize..off[i + 1] as usize {
                 let j = nbr[e] as usize;
-                let (lo, hi) = if i < j { (i, j) } else { (j, i) };
-                let (a, c) = (self.body_global(lo), self.body_global(hi));
-                flags[e] = if !a.rod && !c.rod {
-                    sphere_pair_force(a.x, a.v, c.x, c.v, 2.0 * self.model.sphere_radius, b, self.gamma_ss, self.law.k).is_some()
+                if j < i {
+                    continue;
+                }
+                let (a, c) = (self.body_global(i), self.body_global(j));
+                let t = if !a.rod && !c.rod {
+                    sphere_pair_force(
+                        a.x,
+                        a.v,
+                        c.x,
+                        c.v,
+                        2.0 * self.model.sphere_radius,
+                        b,
+                        self.gamma_ss,
+                        self.law.k,
+                    )
+                    .is_some()
                 } else {
                     pair_force(&a, &c, b, &self.law).is_some()
                 };
+                flags[e] = t;
+                flags[twin[e] as usize] = t;
             }
         }
-        Lists { off, nbr, flags, listed, free_speed }
+        Lists {
+            off,
+            nbr,
+            owner,
+            twin,
+            flags,
+            listed,
+        }
     }
 
     /// Is the pair (i, j) within the skin (surface gap < s)? Exact segment distance.
@@ -811,41 +1097,25 @@ impl CpuSystem {
         let m = &self.model;
         if i >= self.ns {
             let k = i - self.ns;
-            Body { x: self.pos[i], v: self.vel[i], u: self.axis[k], w: self.omega[k], half_len: m.rod_half_length, radius: m.rod_radius, rod: true }
-        } else {
-            Body { x: self.pos[i], v: self.vel[i], u: [0.0, 0.0, 1.0], w: [0.0; 3], half_len: 0.0, radius: m.sphere_radius, rod: false }
-        }
-    }
-
-    /// Free flight over time `h` of every particle not marked (`local[i] == FREE`).
-    fn drift_unmarked(&mut self, h: f64) {
-        if h == 0.0 {
-            return;
-        }
-        let b = self.model.box_len;
-        let ns = self.ns;
-        let par = self.pos.len() >= PAR_MIN_BUILD;
-        let CpuSystem { pos, vel, axis, omega, local, .. } = self;
-        let local = &*local;
-        let fx = |(i, (x, v)): (usize, (&mut [f64; 3], &[f64; 3]))| {
-            if local[i] == FREE {
-                x[0] += v[0] * h;
-                x[1] += v[1] * h;
-                x[2] += v[2] * h;
-                wrap(x, b);
+            Body {
+                x: self.pos[i],
+                v: self.vel[i],
+                u: self.axis[k],
+                w: self.omega[k],
+                half_len: m.rod_half_length,
+                radius: m.rod_radius,
+                rod: true,
             }
-        };
-        let fu = |(k, (u, w)): (usize, (&mut [f64; 3], &[f64; 3]))| {
-            if local[ns + k] == FREE {
-                *u = rotate(*u, *w, h);
-            }
-        };
-        if par {
-            pos.par_iter_mut().zip(vel.par_iter()).enumerate().with_min_len(CHUNK).for_each(fx);
-            axis.par_iter_mut().zip(omega.par_iter()).enumerate().with_min_len(CHUNK).for_each(fu);
         } else {
-            pos.iter_mut().zip(vel.iter()).enumerate().for_each(fx);
-            axis.iter_mut().zip(omega.iter()).enumerate().for_each(fu);
+            Body {
+                x: self.pos[i],
+                v: self.vel[i],
+                u: [0.0, 0.0, 1.0],
+                w: [0.0; 3],
+                half_len: 0.0,
+                radius: m.sphere_radius,
+                rod: false,
+            }
         }
     }
 

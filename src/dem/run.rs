@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Steps between health checks and rescaling decisions.
-pub const CHECK_STEPS: u64 = 1000;
+pub const CHECK_STEPS: u64 = 5000;
 /// A run stops when an overlap exceeds this many times the designed tolerance `ε`
 /// (the stiffness makes `ε` the overlap of a contact met at five standard deviations of
 /// the approach speed; three times that is 15 standard deviations, never reached by a

@@ -94,7 +94,7 @@ impl Default for Scene {
             damping: Damping::ContactMass,
             rescale: true,
             gamma_tilde_o: None,
-            skin: 0.1,
+            skin: 1.0,
             snapshot_every: 0,
         }
     }
