@@ -6,20 +6,27 @@
 //! `ω ← ω − (ω·u)u` after each kick. The dashpot sees the velocities available when the
 //! forces are evaluated, i.e. the half-step velocities `v(t + Δt/2)`.
 //!
-//! The gas is dilute, so most particles fly freely most of the time. Work is organised in
-//! *epochs*: at the start of an epoch a cell list (cells at least as large as the contact
-//! range plus the skin `s`) yields the Verlet lists of all pairs whose surfaces are closer
-//! than `s`. Particles with an empty list cannot touch anything while every particle has
-//! moved less than `s/2`, so during the epoch only the *active* particles (those with a
-//! neighbour) are integrated step by step, in compact local arrays; a free particle's
-//! force is zero, and its exact Verlet trajectory over `k` steps is the free flight
-//! `x += v kΔt`, `u` rotated by `|ω| kΔt` about the fixed `ω̂`, applied once at the end of
-//! the epoch. The epoch ends when `2 · max(displacement bound) ≥ s/2` (displacement bound of
-//! a particle: Σ (|v| + L|ω|) Δt over the steps, a bound on the motion of every point of its
-//! core segment); the other half of the skin guards against one step's motion
-//! (`v Δt < s/4`, i.e. speeds below about `160 d √(T(0)/m)` at the default step, far
-//! beyond anything the overlap check lets through). Every `step(n)` call starts a new epoch
-//! and ends synchronised.
+//! The gas is dilute, so almost every particle flies freely almost all the time, and
+//! for a free particle the Verlet step with zero force *is* free flight (`x += v Δt`,
+//! `u` rotated about the fixed `ω̂`). Work is organised in two levels:
+//!
+//! - **Epochs.** A cell list (cells at least the contact range plus the skin `s`) yields
+//!   the Verlet lists of all pairs whose surfaces are closer than `s`. They stay valid
+//!   while every particle has moved less than `s/2` (displacement bound of a particle:
+//!   Σ (|v| + L|ω|) Δt, which bounds the motion of every point of its core segment).
+//! - **Windows** of `W = 10` steps inside an epoch. Only the particles that can touch
+//!   something within the window are integrated step by step, in compact local arrays;
+//!   the others are *dormant* and their positions are advanced lazily (exact free flight
+//!   from the step they were last synchronised). A listed pair of dormant particles with
+//!   surface gap `g` and point speeds `S_i, S_j` cannot touch before `g/(S_i + S_j)`, so it
+//!   is put into the bucket of the window before that moment and not looked at until
+//!   then; the pairs of particles that were active in the last window (whose velocities
+//!   changed) are re-evaluated every window, and the neighbours of active particles are
+//!   woken with a capped speed that bounds what collisions within the window can produce
+//!   (see `activate`). The result is the same trajectory as stepping every particle, up
+//!   to the round-off of adding `v kΔt` at once instead of `v Δt` k times.
+//!
+//! Every `step(n)` call starts a new epoch and ends with all particles synchronised.
 //!
 //! # Determinism
 //! Each particle gathers its own force from its neighbour list, sorted by particle index,
