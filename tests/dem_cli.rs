@@ -78,7 +78,46 @@ fn short_run_writes_timeseries_and_run_json() {
     assert_eq!(json["backend"], "cpu");
     assert!(json["tau"]["why_empty"].is_string());
     assert!(json["status"].as_str().unwrap().starts_with("finished"));
-    // resuming a finished run continues nothing but succeeds and keeps the series
+    // resuming a finished run does nothing and keeps the series byte for byte
     let (code, err) = haff(&["dem", "--resume", "--out", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("timeseries.csv")).unwrap(),
+        csv
+    );
+    assert!(json["backend_work"]["steps"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn snapshots_are_extended_xyz() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("snap");
+    let (code, err) = haff(&[
+        "dem",
+        "--n",
+        "64",
+        "--beta",
+        "0.5",
+        "--eta",
+        "0.05",
+        "--until-time",
+        "1.5",
+        "--snapshot-every",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("snapshots/snap_00000.xyz")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "64");
+    assert_eq!(lines.len(), 66);
+    assert!(lines[1].contains("Lattice=") && lines[1].contains("orientation:R:4"));
+    // species, pos 3, velo 3, quaternion 4, aspherical shape 3, radius: 15 columns
+    assert_eq!(lines[2].split_whitespace().count(), 15);
+    assert_eq!(
+        lines.iter().skip(2).filter(|l| l.starts_with('R')).count(),
+        32
+    );
 }

@@ -28,6 +28,10 @@ pub trait Backend {
     fn take_peak_overlap(&mut self) -> Option<f64> {
         None
     }
+    /// Counters of the work done, for run.json.
+    fn work_report(&self) -> Option<serde_json::Value> {
+        None
+    }
     /// The exact internal state for a checkpoint, if the backend can restore bitwise.
     fn exact_checkpoint(&self) -> Option<crate::dem::cpu::CpuCheckpoint> {
         None
@@ -63,5 +67,8 @@ impl Backend for CpuSystem {
     }
     fn exact_checkpoint(&self) -> Option<crate::dem::cpu::CpuCheckpoint> {
         Some(self.checkpoint())
+    }
+    fn work_report(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(self.stats()).ok()
     }
 }

@@ -73,6 +73,9 @@ pub struct DriverState {
     pub rescales: u64,
     /// Snapshot files written.
     pub snapshots: u64,
+    /// Why the run ended, once it has (a resume of a finished run does nothing).
+    #[serde(default)]
+    pub finished: Option<String>,
 }
 
 /// What a checkpoint file holds.
@@ -167,6 +170,13 @@ pub fn run(
     let model = setup.model;
     let started = std::time::Instant::now();
     let mut last_ckpt = std::time::Instant::now();
+    if let Some(r) = &st.finished {
+        return Ok(Summary {
+            end_reason: format!("already finished ({r})"),
+            driver: st.clone(),
+            wall_s: 0.0,
+        });
+    }
     let (ns, nr) = (scene.n_spheres(), scene.n_rods());
     let dt = model.dt;
     let density = scene.number_density();
@@ -338,6 +348,7 @@ pub fn run(
         }
     }
     let wall = started.elapsed().as_secs_f64();
+    st.finished = Some(end_reason.clone());
     write(&st, &format!("finished: {end_reason}"), backend, wall)?;
     save_checkpoint(backend, setup, &st)?;
     Ok(Summary {
@@ -502,6 +513,7 @@ fn write_run_json(
             "left": hom,
         },
         "notes": setup.notes,
+        "backend_work": backend.work_report(),
     });
     let text = serde_json::to_string_pretty(&v).map_err(|e| HaffError::Io {
         context: "formatting run.json".into(),
