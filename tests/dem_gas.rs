@@ -31,9 +31,9 @@ fn bits(s: &State) -> Vec<u64> {
 
 #[test]
 fn same_seed_same_numbers_with_one_and_two_threads() {
-    // A dense mixture (η = 0.1) so that the active set is large enough for the parallel
-    // force loop to be used (≥ 4096 active particles needs N ≳ 6000 here).
-    let sc = scene(8000, 0.5, 0.9, 0.1);
+    // A dense mixture (η = 0.1, many simultaneous contacts), with every loop forced onto
+    // the parallel code paths (list build, force gather, kicks; the sums always are).
+    let sc = scene(3000, 0.5, 0.9, 0.1);
     let m = sc.model().unwrap();
     let st = initial_state(&sc, &m).unwrap();
     let go = |threads: usize| {
@@ -43,7 +43,8 @@ fn same_seed_same_numbers_with_one_and_two_threads() {
             .unwrap();
         pool.install(|| {
             let mut sys = CpuSystem::new(&m, &st, sc.skin).unwrap();
-            sys.step(300);
+            sys.parallel_everywhere();
+            sys.step(3000);
             (
                 bits(&sys.state()),
                 sys.sums(),

@@ -8,13 +8,13 @@ use haff::dem::run::{DriverState, RunSetup, run};
 use haff::dem::scene::Scene;
 use rayon::prelude::*;
 
-const SEEDS: [u64; 4] = [11, 12, 13, 14];
+const SEEDS: [u64; 6] = [11, 12, 13, 14, 15, 16];
 
 /// Slope `a = 1/t₀` of `T^{-1/2} − 1 = t/t₀` (Haff: `T/T(0) = (1 + t/t₀)^{-2}`) by least
 /// squares through the origin over all outputs.
 fn haff_slope(rescale: bool, seed: u64, until_t: f64) -> f64 {
     let sc = Scene {
-        n: 600,
+        n: 1500,
         beta: 0.0,
         alpha: 0.9,
         eta: 0.007,
@@ -73,7 +73,7 @@ fn spheres_follow_haff_law_and_rescaling_changes_nothing() {
     eprintln!(
         "Haff: predicted 1/t0 = {predicted:.5e}; rescaled {mr:.5e} ± {er:.1e}; unrescaled {mu:.5e} ± {eu:.1e}"
     );
-    // The seed-to-seed scatter (4 independent gases of 600 spheres, ~5·10³ collisions each
+    // The seed-to-seed scatter (6 independent gases of 1500 spheres, ~10⁴ collisions each
     // by T = 0.3) gives the standard error; it must be small enough for a 2 % test to
     // mean something (2 % ≥ 3 standard errors).
     assert!(

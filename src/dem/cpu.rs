@@ -142,6 +142,8 @@ pub struct CpuSystem {
     local: Vec<u32>,
     slot: Vec<u32>,
     stats: CpuStats,
+    /// Smallest active set / system stepped / built on several threads.
+    par_min: (usize, usize),
 }
 
 /// Verlet lists of one epoch (global indices, CSR over all particles).
@@ -318,6 +320,7 @@ impl CpuSystem {
             local: vec![],
             slot: vec![],
             stats: CpuStats::default(),
+            par_min: (PAR_MIN_ACTIVE, PAR_MIN_BUILD),
         }
         .with_reduced_ss()
     }
@@ -370,6 +373,12 @@ impl CpuSystem {
             last_contacts: self.last_contacts,
             last_max_overlap: self.last_max_overlap.to_bits(),
         }
+    }
+
+    /// Use the parallel code paths whatever the sizes (for tests of determinism; the
+    /// arithmetic is the same as on one thread).
+    pub fn parallel_everywhere(&mut self) {
+        self.par_min = (1, 1);
     }
 
     /// The model being integrated.
@@ -929,7 +938,7 @@ impl CpuSystem {
         let nc_max = (b / cut).floor() as usize;
         let nc_n = ((n as f64).cbrt().round() as usize).max(3);
         let nc = nc_max.min(nc_n);
-        let par = n >= PAR_MIN_BUILD;
+        let par = n >= self.par_min.1;
         // forward neighbours (j > i) of every particle
         let fwd: Vec<Vec<u32>> = if nc < 3 {
             (0..n)
@@ -1273,7 +1282,7 @@ impl CpuSystem {
             }
             st
         };
-        let parts: Vec<ForceStats> = if a >= PAR_MIN_ACTIVE {
+        let parts: Vec<ForceStats> = if a >= self.par_min.0 {
             pieces.into_par_iter().map(work).collect()
         } else {
             pieces.into_iter().map(work).collect()
@@ -1288,7 +1297,7 @@ impl CpuSystem {
         let b = self.model.box_len;
         let hdt = 0.5 * dt;
         let hi = 0.5 * dt * self.law.inv_inertia;
-        let par = ep.ids.len() >= PAR_MIN_ACTIVE;
+        let par = ep.ids.len() >= self.par_min.0;
         let has_rods = !ep.u.is_empty();
         {
             let kd = |(((x, v), f), d): (((&mut [f64; 3], &mut [f64; 3]), &[f64; 3]), &mut f64)| {
