@@ -936,19 +936,21 @@ impl CpuSystem {
         };
         let cut = contact_range(ns, nr, &rod) + self.skin;
         let nc_max = (b / cut).floor() as usize;
-        let nc_n = ((n as f64).cbrt().round() as usize).max(3);
+        // about one cell per particle or more: few candidates, cheap empty cells
+        let nc_n = (2.0 * (n as f64).cbrt()).round().max(3.0) as usize;
         let nc = nc_max.min(nc_n);
         let par = n >= self.par_min.1;
         // forward neighbours (j > i) of every particle
-        let fwd: Vec<Vec<u32>> = if nc < 3 {
-            (0..n)
-                .map(|i| {
-                    (i + 1..n)
-                        .filter(|&j| self.listed_near(i, j))
-                        .map(|j| j as u32)
-                        .collect()
-                })
-                .collect()
+        let pairs: Vec<(u32, u32)> = if nc < 3 {
+            let mut out = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    if self.listed_near(i, j) {
+                        out.push((i as u32, j as u32));
+                    }
+                }
+            }
+            out
         } else {
             let cell_of = |x: &[f64; 3]| -> usize {
                 let f = |c: f64| (((c / b) * nc as f64) as usize).min(nc - 1);
@@ -975,10 +977,9 @@ impl CpuSystem {
                     if c + 1 == nc { 0 } else { c + 1 },
                 ]
             };
-            let search = |i: usize| -> Vec<u32> {
+            let search = |i: usize, out: &mut Vec<(u32, u32)>| {
                 let c = cells[i] as usize;
                 let (xs, ys, zs) = (around(c / (nc * nc)), around((c / nc) % nc), around(c % nc));
-                let mut out: Vec<u32> = Vec::new();
                 for &cx in &xs {
                     for &cy in &ys {
                         let row = (cx * nc + cy) * nc;
@@ -987,31 +988,38 @@ impl CpuSystem {
                             for &j in &sorted[start[k] as usize..start[k + 1] as usize] {
                                 let j = j as usize;
                                 if j > i && self.listed_near(i, j) {
-                                    out.push(j as u32);
+                                    out.push((i as u32, j as u32));
                                 }
                             }
                         }
                     }
                 }
-                out
             };
             if par {
-                (0..n)
+                let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
                     .into_par_iter()
-                    .with_min_len(CHUNK)
-                    .map(search)
-                    .collect()
+                    .map(|c| {
+                        let mut out = Vec::new();
+                        for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                            search(i, &mut out);
+                        }
+                        out
+                    })
+                    .collect();
+                parts.concat()
             } else {
-                (0..n).map(search).collect()
+                let mut out = Vec::new();
+                for i in 0..n {
+                    search(i, &mut out);
+                }
+                out
             }
         };
         // symmetric CSR, each list sorted by partner index
         let mut deg = vec![0u32; n + 1];
-        for (i, f) in fwd.iter().enumerate() {
-            deg[i + 1] += f.len() as u32;
-            for &j in f {
-                deg[j as usize + 1] += 1;
-            }
+        for &(i, j) in &pairs {
+            deg[i as usize + 1] += 1;
+            deg[j as usize + 1] += 1;
         }
         for i in 0..n {
             deg[i + 1] += deg[i];
@@ -1019,13 +1027,11 @@ impl CpuSystem {
         let off = deg;
         let mut fillp: Vec<u32> = off[..n].to_vec();
         let mut nbr = vec![0u32; off[n] as usize];
-        for (i, f) in fwd.iter().enumerate() {
-            for &j in f {
-                nbr[fillp[i] as usize] = j;
-                fillp[i] += 1;
-                nbr[fillp[j as usize] as usize] = i as u32;
-                fillp[j as usize] += 1;
-            }
+        for &(i, j) in &pairs {
+            nbr[fillp[i as usize] as usize] = j;
+            fillp[i as usize] += 1;
+            nbr[fillp[j as usize] as usize] = i;
+            fillp[j as usize] += 1;
         }
         let mut listed = Vec::new();
         for i in 0..n {
