@@ -1,8 +1,9 @@
 //! Particle-steps per second of the CPU backend for N ∈ {4096, 32768}, β ∈ {0, 0.5, 1},
 //! ξ = 3, η = 0.007, α = 0.9 (default stiffness and step). One iteration = 2000 steps from an
-//! equilibrated start; criterion's throughput is in particle-steps.
+//! equilibrated start (the same start every iteration); criterion's throughput is in
+//! particle-steps, counting the dormant particles (see `dem::cpu`).
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use haff::dem::cpu::CpuSystem;
 use haff::dem::init::initial_state;
 use haff::dem::scene::Scene;
@@ -14,13 +15,25 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     for &n in &[4096u64, 32768] {
         for &beta in &[0.0, 0.5, 1.0] {
-            let sc = Scene { n, beta, xi: 3.0, alpha: 0.9, eta: 0.007, until_time: Some(1.0), ..Scene::default() };
+            let sc = Scene {
+                n,
+                beta,
+                xi: 3.0,
+                alpha: 0.9,
+                eta: 0.007,
+                until_time: Some(1.0),
+                ..Scene::default()
+            };
             let m = sc.model().unwrap();
             let st = initial_state(&sc, &m).unwrap();
             let mut sys = CpuSystem::new(&m, &st, sc.skin).unwrap();
             sys.step(STEPS);
             g.throughput(Throughput::Elements(n * STEPS));
-            g.bench_function(format!("N{n}_beta{beta}"), |b| b.iter(|| sys.step(STEPS)));
+            // every iteration starts from the same equilibrated state (a clone, not timed), so
+            // the gas does not cool down over the measurement
+            g.bench_function(format!("N{n}_beta{beta}"), |b| {
+                b.iter_batched(|| sys.clone(), |mut s| s.step(STEPS), BatchSize::LargeInput)
+            });
         }
     }
     g.finish();
