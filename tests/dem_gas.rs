@@ -145,7 +145,7 @@ fn elastic_mixture_conserves_energy() {
     // energy ≈ 4e-4 · (μ v²/2) at 50 steps/contact and averages out over the contact; over
     // ~600 contacts in N = 128 particles (η = 0.1) the drift is a random walk of such
     // terms, ~√600 · 4e-4 · (1/128) ≈ 8e-5 at worst for head-on contacts and far less
-    // typically (measured 2e-5), below the required 1e-4.
+    // typically (measured 1e-5 to 2e-5), below the required 1e-4.
     let sc = Scene {
         ..scene(128, 0.5, 1.0, 0.1)
     };
