@@ -2,6 +2,7 @@
 //! and a `run` function; physics modules never print, this layer does.
 
 pub mod accuracy;
+pub mod dem;
 pub mod evolve;
 pub mod format;
 pub mod gamma;
@@ -32,6 +33,8 @@ pub enum Command {
     Hcs(hcs::HcsArgs),
     /// Mean-field evolution of T_S, T_R, θ in time, written as a CSV.
     Evolve(evolve::EvolveArgs),
+    /// Simulate a freely cooling sphere–rod gas (DEM) and write its cooling history.
+    Dem(dem::DemArgs),
 }
 
 /// Parse the process arguments. Every subcommand accepts negative numbers as values (so
@@ -50,6 +53,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Accuracy(a) => accuracy::run(a),
         Command::Hcs(a) => hcs::run(a),
         Command::Evolve(a) => evolve::run(a),
+        Command::Dem(a) => dem::run_dem(a),
     }
 }
 
@@ -73,7 +77,10 @@ pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
         }
         _ => {
             let text = e.render().to_string();
-            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: invalid command line");
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("error: invalid command line");
             eprintln!("{}", first.trim_end());
             std::process::ExitCode::from(2)
         }
@@ -85,19 +92,35 @@ pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
 pub mod parse {
     /// A finite number `>= 1` (aspect ratio ξ).
     pub fn aspect_ratio(s: &str) -> Result<f64, String> {
-        finite(s).and_then(|x| if x >= 1.0 { Ok(x) } else { Err(format!("{x} is out of range: must be >= 1")) })
+        finite(s).and_then(|x| {
+            if x >= 1.0 {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be >= 1"))
+            }
+        })
     }
 
     /// A number in the closed interval [0, 1] (composition β, restitution α).
     pub fn unit_interval(s: &str) -> Result<f64, String> {
         finite(s).and_then(|x| {
-            if (0.0..=1.0).contains(&x) { Ok(x) } else { Err(format!("{x} is out of range: must be in [0, 1]")) }
+            if (0.0..=1.0).contains(&x) {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be in [0, 1]"))
+            }
         })
     }
 
     /// A finite number `> 0` (temperatures, tolerances).
     pub fn positive(s: &str) -> Result<f64, String> {
-        finite(s).and_then(|x| if x > 0.0 { Ok(x) } else { Err(format!("{x} is out of range: must be > 0")) })
+        finite(s).and_then(|x| {
+            if x > 0.0 {
+                Ok(x)
+            } else {
+                Err(format!("{x} is out of range: must be > 0"))
+            }
+        })
     }
 
     /// An integer `>= 1` (sample counts, grid points).

@@ -51,7 +51,8 @@
 //! **Rescaling.** In the homogeneous cooling state all velocities (`v` and `ω`) are
 //! multiplied by `c = √(T_target / T)` whenever `T` has fallen below `T_target / 2`
 //! (`T_target = 1`). The accumulated factor `C = Π c` maps simulated to physical
-//! quantities: physical time increments are `Δt / C`, physical temperatures `T_sim / C²`.
+//! quantities: physical temperatures are `T_sim / C²` and, since simulated velocities are `C` times the
+//! physical ones, physical time increments are `C Δt` (an earlier version said `Δt / C`).
 //!
 //! **Observables** (physical units): `time`, `tau`, `T`, `T_S`, `T_R`, `theta`, largest
 //! overlap / particle diameter, total momentum, collision count. `tau` is Haff's time
@@ -64,5 +65,13 @@
 //! `gpu::FlatState` for why not f32), `vel[i] = [vx, vy, vz, 0]`, for rods only (index
 //! `i − N_S`): `axis[k] = [ux, uy, uz, 0]`, `omega[k] = [ωx, ωy, ωz, 0]`, all `vec4<f32>`.
 
+pub mod backend;
+pub mod contact;
+pub mod cpu;
 pub mod gpu;
+pub mod init;
+pub mod observe;
+pub mod run;
+pub mod scene;
+pub mod snapshot;
 pub mod state;
