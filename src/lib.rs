@@ -9,11 +9,14 @@
 //!
 //! Units: see [`units`].
 
+pub mod calibrate;
 pub mod cli;
 pub mod dem;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod plot;
+pub mod table;
 pub mod theory;
 pub mod units;
 

@@ -1,0 +1,140 @@
+//! The end of the homogeneous cooling state (THEORY.md §7): the theory holds only while
+//! the gas stays homogeneous, so fits and plateaus use the rows before it ends.
+//!
+//! Sources, in order of preference:
+//! 1. the producer's per-row `homogeneous` column (the DEM's own density/velocity-field
+//!    test, issue 3), or a number `homogeneous_until` (time, `d √(m/T(0))`) in `run.json`;
+//! 2. otherwise detection from `T(t)` alone. In the homogeneous state Haff's law makes
+//!    `y = (T/T(0))^{−1/2}` linear in `t` with slope `s = (1−α²)/2 · n χ Γ̃ √(T(0)/m)`
+//!    (THEORY.md §5), i.e. `−d ln T/dt ∝ T^{1/2}`. The history is cut into `C` chunks of
+//!    equal rise of `y` (equal steps of Haff's τ), each chunk's slope `s_c` is fitted, the
+//!    reference `s_ref` is the median of the first half of the chunks, and the state ends at
+//!    the first chunk from which `|s_c/s_ref − 1|` exceeds `departure` in two consecutive
+//!    chunks (clusters and vortices slow the cooling, so `s_c` falls).
+
+use super::stats::fit_line;
+use super::timeseries::Timeseries;
+
+/// Settings of the detection from `T(t)`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HomogeneousOptions {
+    /// Number of chunks `C` of equal rise in `(T/T(0))^{−1/2}`.
+    pub chunks: usize,
+    /// Relative departure of a chunk's slope from the reference that ends the state.
+    pub departure: f64,
+}
+
+impl Default for HomogeneousOptions {
+    fn default() -> Self {
+        HomogeneousOptions {
+            chunks: 12,
+            departure: 0.10,
+        }
+    }
+}
+
+/// Where the homogeneous window ends and how that was decided.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HomogeneousEnd {
+    /// One past the last homogeneous row.
+    pub rows: usize,
+    /// Time of the last homogeneous row (`d √(m/T(0))`).
+    pub time: f64,
+    /// How it was found.
+    pub source: EndSource,
+}
+
+/// How the end of the homogeneous state was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndSource {
+    /// The producer's `homogeneous` column.
+    Flag,
+    /// `homogeneous_until` in `run.json`.
+    RunJson,
+    /// Detected from the departure of `T^{−1/2}` from a straight line.
+    Detected,
+    /// Not reached: the whole run is homogeneous.
+    WholeRun,
+}
+
+/// The end of the homogeneous state of `ts`; `until` is a `homogeneous_until` time from
+/// `run.json`, when there is one.
+pub fn homogeneous_end(
+    ts: &Timeseries,
+    until: Option<f64>,
+    o: &HomogeneousOptions,
+) -> HomogeneousEnd {
+    let n = ts.len();
+    let at = |rows: usize, source| HomogeneousEnd {
+        rows,
+        time: ts.time[rows.max(1) - 1],
+        source,
+    };
+    if let Some(flags) = &ts.homogeneous {
+        let rows = flags.iter().position(|h| !h).unwrap_or(n);
+        return at(
+            rows.max(1),
+            if rows == n {
+                EndSource::WholeRun
+            } else {
+                EndSource::Flag
+            },
+        );
+    }
+    if let Some(u) = until {
+        let rows = ts.time.iter().position(|&t| t > u).unwrap_or(n);
+        return at(
+            rows.max(1),
+            if rows == n {
+                EndSource::WholeRun
+            } else {
+                EndSource::RunJson
+            },
+        );
+    }
+    match detect(ts, o) {
+        Some(rows) => at(rows, EndSource::Detected),
+        None => at(n, EndSource::WholeRun),
+    }
+}
+
+/// Row index at which the slope of `(T/T(0))^{−1/2}` departs (see the module doc).
+fn detect(ts: &Timeseries, o: &HomogeneousOptions) -> Option<usize> {
+    let n = ts.len();
+    let t0 = ts.t[0];
+    let y: Vec<f64> = ts.t.iter().map(|t| (t / t0).powf(-0.5)).collect();
+    let (y0, y1) = (y[0], y[n - 1]);
+    if !(y1 > y0) || o.chunks < 4 {
+        return None;
+    }
+    // chunk boundaries where the running maximum of y first passes equally spaced levels
+    let mut bounds = vec![0usize];
+    let mut running = y0;
+    for c in 1..o.chunks {
+        let level = y0 + (y1 - y0) * c as f64 / o.chunks as f64;
+        let start = *bounds.last().unwrap_or(&0);
+        let idx = (start..n).find(|&i| {
+            running = running.max(y[i]);
+            running >= level
+        })?;
+        bounds.push(idx.max(start + 1));
+    }
+    bounds.push(n);
+    let mut slopes = Vec::new();
+    for w in bounds.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b < a + 3 {
+            return None; // too few rows per chunk for a slope
+        }
+        slopes.push((a, fit_line(&ts.time[a..b], &y[a..b]).slope));
+    }
+    let half = slopes.len() / 2;
+    let mut early: Vec<f64> = slopes[..half].iter().map(|s| s.1).collect();
+    early.sort_by(f64::total_cmp);
+    let s_ref = early[early.len() / 2];
+    let off = |s: f64| (s / s_ref - 1.0).abs() > o.departure;
+    (half..slopes.len())
+        .find(|&c| off(slopes[c].1) && slopes.get(c + 1).is_none_or(|s| off(s.1)))
+        .map(|c| slopes[c].0.max(1))
+}

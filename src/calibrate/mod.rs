@@ -1,0 +1,21 @@
+//! Calibration of the kinetic theory against DEM runs (paper Sec. IV; THEORY.md §5, §7):
+//! sweeps over a grid of scenes, the end of the homogeneous state, the plateaus of the
+//! temperature ratios, the one-parameter fit of `D_RS(ξ)` to the Haff collapse, the
+//! parameter-free test of Eq. (12), and the tables `d_rs_fit.csv` and `plateaus.csv`.
+//!
+//! The simulator is reached only through [`runner::SceneRunner`] (its command line or a
+//! synthetic mean-field gas), so this module never assumes the DEM's Rust API.
+
+pub mod analysis;
+pub mod figures;
+pub mod fit;
+pub mod homogeneous;
+pub mod plateau;
+pub mod runner;
+pub mod stats;
+pub mod sweep;
+pub mod timeseries;
+
+pub use runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
+pub use sweep::{Grid, Shard};
+pub use timeseries::{Ratio, Timeseries};

@@ -1,0 +1,325 @@
+//! How the sweep gets a cooling history for a scene: the [`SceneRunner`] trait, with the
+//! real DEM behind [`ProcessRunner`] (`haff dem …` as a child process, issue 3's command
+//! line) and a synthetic mean-field gas behind [`MeanFieldRunner`] for tests.
+//!
+//! A runner writes `<dir>/timeseries.csv` in the DEM's format (columns `time`, `tau`,
+//! `T`, `T_S`, `T_R`, `theta`, units in brackets; see [`super::timeseries`]) and may write
+//! `<dir>/run.json`. It may be handed a directory holding a partial run and should then
+//! resume it.
+
+use super::fit::{chi_carnahan_starling, gamma_o, number_density};
+use super::timeseries::Timeseries;
+use crate::dem::state::Damping;
+use crate::geometry::Rod;
+use crate::theory::{Method, cooling};
+use anyhow::Context;
+use rand::SeedableRng;
+use rand_distr_free::normal;
+use std::path::{Path, PathBuf};
+
+/// One DEM scene of the sweep (reduced units, `crate::units`; `T(0) = 1`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SceneSpec {
+    /// Number of particles `N`.
+    pub n: u64,
+    /// Rod fraction `β = N_R/N`.
+    pub beta: f64,
+    /// Rod aspect ratio `ξ`.
+    pub xi: f64,
+    /// Normal restitution `α`.
+    pub alpha: f64,
+    /// Packing fraction `η` (number density `n = η/(π/6)` in `d⁻³`).
+    pub eta: f64,
+    /// Seed of the initial state.
+    pub seed: u64,
+    /// Damping model of the contacts (THEORY.md §7).
+    pub damping: Damping,
+    /// End of the run: `T/T(0)` (dimensionless).
+    pub until_temperature: f64,
+}
+
+impl SceneSpec {
+    /// Directory name of the scene's run, unique over every field:
+    /// `xi3_beta0.5_alpha0.9_n4096_eta0.007_contact-mass_T0.01_seed1`.
+    pub fn dir_name(&self) -> String {
+        format!(
+            "xi{}_beta{}_alpha{}_n{}_eta{}_{}_T{}_seed{}",
+            self.xi,
+            self.beta,
+            self.alpha,
+            self.n,
+            self.eta,
+            damping_name(self.damping),
+            self.until_temperature,
+            self.seed
+        )
+    }
+}
+
+/// `contact-mass` or `reduced-mass` (the `haff dem --damping` values).
+pub fn damping_name(d: Damping) -> &'static str {
+    match d {
+        Damping::ContactMass => "contact-mass",
+        Damping::ReducedMass => "reduced-mass",
+    }
+}
+
+/// Produces the cooling history of a scene in a directory.
+pub trait SceneRunner: Sync {
+    /// Run (or resume) `scene`, writing `dir/timeseries.csv` (and optionally `dir/run.json`).
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()>;
+    /// Short name for table headers (`dem`, `mean-field`).
+    fn name(&self) -> String;
+}
+
+/// The real DEM: spawns `<exe> dem --n N --beta B --xi X --alpha A --eta E --seed S
+/// --until-temperature T --damping D --out DIR --quiet [--resume]` (issue 3's command
+/// line), `--resume` when `DIR` already holds files of an unfinished run.
+#[derive(Debug, Clone)]
+pub struct ProcessRunner {
+    /// The executable (default: the current one, `std::env::current_exe()`).
+    pub exe: PathBuf,
+    /// Extra arguments appended to every `haff dem` call (e.g. `--backend cpu`).
+    pub extra_args: Vec<String>,
+}
+
+impl ProcessRunner {
+    /// The runner that calls the current executable's `dem` subcommand.
+    pub fn current() -> anyhow::Result<Self> {
+        Ok(ProcessRunner {
+            exe: std::env::current_exe().context("locating the haff executable")?,
+            extra_args: Vec::new(),
+        })
+    }
+
+    /// The argument list for `scene` in `dir` (without the executable).
+    pub fn args(&self, scene: &SceneSpec, dir: &Path, resume: bool) -> Vec<String> {
+        let mut a: Vec<String> = vec![
+            "dem".into(),
+            "--n".into(),
+            scene.n.to_string(),
+            "--beta".into(),
+            scene.beta.to_string(),
+            "--xi".into(),
+            scene.xi.to_string(),
+            "--alpha".into(),
+            scene.alpha.to_string(),
+            "--eta".into(),
+            scene.eta.to_string(),
+            "--seed".into(),
+            scene.seed.to_string(),
+            "--until-temperature".into(),
+            scene.until_temperature.to_string(),
+            "--damping".into(),
+            damping_name(scene.damping).into(),
+            "--out".into(),
+            dir.display().to_string(),
+            "--quiet".into(),
+        ];
+        if resume {
+            a.push("--resume".into());
+        }
+        a.extend(self.extra_args.iter().cloned());
+        a
+    }
+}
+
+impl SceneRunner for ProcessRunner {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+        let resume = std::fs::read_dir(dir)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(false);
+        let out = std::process::Command::new(&self.exe)
+            .args(self.args(scene, dir, resume))
+            .stdin(std::process::Stdio::null())
+            .output()
+            .with_context(|| format!("starting {} dem", self.exe.display()))?;
+        if !out.status.success() {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let line = err
+                .lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("(no message)");
+            anyhow::bail!(
+                "haff dem failed for {} ({}): {line}",
+                scene.dir_name(),
+                out.status
+            );
+        }
+        Ok(())
+    }
+    fn name(&self) -> String {
+        "dem".into()
+    }
+}
+
+/// A synthetic gas for tests and dry runs: Haff's law with a chosen `D_RS`, temperature
+/// ratios relaxing from equipartition to chosen plateaus, and seeded multiplicative noise,
+/// written as a DEM `timeseries.csv`. No collisions are simulated.
+///
+/// `T/T(0) = (1+τ)^{−2}`, `τ = (1−α²)/2 · n χ(η) Γ̃_o(ξ, β; D_RR, D_RS) · t` (THEORY.md §5),
+/// `D_RR` exact, `D_RS = d_rs_factor × (exact closed form)`. Ratios:
+/// `r(τ) = r_∞ + (r_eq − r_∞) e^{−τ/τ_tr}` with `r_∞` = `tr_over_ts` for `T_R/T_S` and
+/// `θ/T_R = 2/3 · (1 + theta_excess / ξ²)`. Each partial temperature is multiplied by
+/// `1 + noise · g`, `g` standard normal, independent per row and species (stream seeded
+/// by the scene's seed and parameters). With `cluster_tau`, the cooling slows beyond that
+/// τ (slope of `T^{−1/2}` halved), imitating the end of the homogeneous state.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MeanFieldRunner {
+    /// `D_RS` used, as a multiple of the exact mean-field value.
+    pub d_rs_factor: f64,
+    /// Plateau of `T_R/T_S`.
+    pub tr_over_ts: f64,
+    /// Excess of the `θ/T_R` plateau over 2/3, times `ξ²`.
+    pub theta_excess: f64,
+    /// Relaxation time of the ratios in units of τ.
+    pub tau_transient: f64,
+    /// Relative noise per partial temperature and row.
+    pub noise: f64,
+    /// Rows after `t = 0` (log-spaced in time).
+    pub rows: usize,
+    /// τ beyond which the cooling slows (none: homogeneous throughout).
+    pub cluster_tau: Option<f64>,
+    /// Whether χ(η) enters the synthetic cooling rate.
+    pub chi: bool,
+}
+
+impl Default for MeanFieldRunner {
+    fn default() -> Self {
+        MeanFieldRunner {
+            d_rs_factor: 0.9,
+            tr_over_ts: 1.0,
+            theta_excess: 0.4,
+            tau_transient: 0.3,
+            noise: 0.005,
+            rows: 240,
+            cluster_tau: None,
+            chi: true,
+        }
+    }
+}
+
+impl MeanFieldRunner {
+    /// The `D_RS` (units `d²`) the synthetic gas of aspect ratio `xi` uses.
+    pub fn true_d_rs(&self, xi: f64) -> anyhow::Result<f64> {
+        Ok(self.d_rs_factor * crate::theory::reference::d_rs_closed_form(&Rod::new(xi)?))
+    }
+
+    /// The plateau of `θ/T_R` of the synthetic gas.
+    pub fn theta_plateau(&self, xi: f64) -> f64 {
+        2.0 / 3.0 * (1.0 + self.theta_excess / (xi * xi))
+    }
+
+    /// The synthetic history of `scene`.
+    pub fn timeseries(&self, scene: &SceneSpec) -> anyhow::Result<Timeseries> {
+        let rod = Rod::new(scene.xi)?;
+        let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+        let g = gamma_o(scene.beta, d_rr, self.true_d_rs(scene.xi)?);
+        let c = if self.chi {
+            chi_carnahan_starling(scene.eta)
+        } else {
+            1.0
+        };
+        let rate = 0.5 * (1.0 - scene.alpha * scene.alpha) * number_density(scene.eta) * c * g; // dτ/dt
+        let y_end = scene.until_temperature.powf(-0.5); // (T/T0)^{-1/2} at the end
+        // physical y(τ): 1 + τ up to cluster_tau, slope halved afterwards
+        let y_of = |tau: f64| match self.cluster_tau {
+            Some(tc) if tau > tc => 1.0 + tc + 0.5 * (tau - tc),
+            _ => 1.0 + tau,
+        };
+        let tau_end = match self.cluster_tau {
+            Some(tc) if 1.0 + tc < y_end => tc + 2.0 * (y_end - 1.0 - tc),
+            _ => y_end - 1.0,
+        };
+        let t_end = tau_end / rate;
+        let t_first = t_end * 1e-4;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(stream_seed(scene));
+        let beta = scene.beta;
+        let (r1_eq, r2_eq) = (1.0, 2.0 / 3.0);
+        let (r1_inf, r2_inf) = (self.tr_over_ts, self.theta_plateau(scene.xi));
+        let mut ts = Timeseries::default();
+        for k in 0..=self.rows {
+            let t = if k == 0 {
+                0.0
+            } else {
+                t_first * (t_end / t_first).powf((k - 1) as f64 / (self.rows - 1) as f64)
+            };
+            let tau = rate * t;
+            let temp = y_of(tau).powi(-2);
+            let relax = (-tau / self.tau_transient).exp();
+            let r1 = r1_inf + (r1_eq - r1_inf) * relax;
+            let r2 = r2_inf + (r2_eq - r2_inf) * relax;
+            // T = (1−β)T_S + β T_S r1 (1 + r2)
+            let t_s = temp / ((1.0 - beta) + beta * r1 * (1.0 + r2));
+            let mut noisy = |x: f64| {
+                if k == 0 {
+                    x
+                } else {
+                    x * (1.0 + self.noise * normal(&mut rng))
+                }
+            };
+            let (t_s, t_r, theta) = (noisy(t_s), noisy(t_s * r1), noisy(t_s * r1 * r2));
+            let t_mix = (1.0 - beta) * t_s + beta * (t_r + theta);
+            ts.time.push(t);
+            ts.tau.push(tau);
+            ts.t.push(t_mix);
+            ts.t_s.push(if beta < 1.0 { t_s } else { f64::NAN });
+            ts.t_r.push(if beta > 0.0 { t_r } else { f64::NAN });
+            ts.theta.push(if beta > 0.0 { theta } else { f64::NAN });
+        }
+        Ok(ts)
+    }
+}
+
+/// Seed of the synthetic noise stream of a scene: its seed mixed with its parameters
+/// (SplitMix64 finaliser), so every scene has its own stream.
+fn stream_seed(s: &SceneSpec) -> u64 {
+    let mut h = s.seed ^ 0x9E37_79B9_7F4A_7C15;
+    for x in [
+        s.beta.to_bits(),
+        s.xi.to_bits(),
+        s.alpha.to_bits(),
+        s.eta.to_bits(),
+        s.n,
+        s.until_temperature.to_bits(),
+        s.damping as u64,
+    ] {
+        h = (h ^ x).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        h ^= h >> 31;
+    }
+    h
+}
+
+impl SceneRunner for MeanFieldRunner {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+        let ts = self.timeseries(scene)?;
+        ts.to_table().write(&dir.join("timeseries.csv"))?;
+        let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": env!("CARGO_PKG_VERSION") });
+        crate::io::write_atomic(
+            &dir.join("run.json"),
+            serde_json::to_string_pretty(&json)?.as_bytes(),
+        )?;
+        Ok(())
+    }
+    fn name(&self) -> String {
+        "mean-field".into()
+    }
+}
+
+/// Standard normal deviates by the polar Box–Muller method (rand 0.9 has no `Normal`
+/// without `rand_distr`).
+mod rand_distr_free {
+    use rand::Rng;
+    /// One standard normal deviate.
+    pub fn normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+        loop {
+            let u: f64 = 2.0 * rng.random::<f64>() - 1.0;
+            let v: f64 = 2.0 * rng.random::<f64>() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                return u * (-2.0 * s.ln() / s).sqrt();
+            }
+        }
+    }
+}

@@ -1,0 +1,190 @@
+//! CSV tables with a `#` comment header (units, method, grid, program version) and units
+//! in brackets in the column names, written atomically ([`crate::io::write_atomic`]).
+//! Missing values are written as empty cells, never as 0.
+
+use crate::error::{HaffError, Result};
+use std::path::Path;
+
+/// A table being built: comment lines, column names, rows of cells.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    /// Comment lines, written as `# <line>` before the column names.
+    pub comments: Vec<String>,
+    /// Column names, units in brackets (e.g. `d_rs_fit [d^2]`).
+    pub columns: Vec<String>,
+    /// Rows; each has `columns.len()` cells.
+    pub rows: Vec<Vec<String>>,
+}
+
+/// A number as a table cell: shortest round-trip form, empty when `None` or not finite.
+pub fn cell(x: Option<f64>) -> String {
+    match x {
+        Some(v) if v.is_finite() => format!("{v}"),
+        _ => String::new(),
+    }
+}
+
+/// A finite number as a cell (empty when not finite).
+pub fn num(x: f64) -> String {
+    cell(Some(x))
+}
+
+impl Table {
+    /// An empty table with the given columns.
+    pub fn new<S: Into<String>>(columns: impl IntoIterator<Item = S>) -> Self {
+        Table {
+            comments: Vec::new(),
+            columns: columns.into_iter().map(Into::into).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// Add a comment line.
+    pub fn comment(&mut self, line: impl Into<String>) -> &mut Self {
+        self.comments.push(line.into());
+        self
+    }
+
+    /// Add a row; errors when its length differs from the number of columns.
+    pub fn push(&mut self, row: Vec<String>) -> Result<()> {
+        if row.len() != self.columns.len() {
+            return Err(HaffError::Numerical(format!(
+                "table row has {} cells, expected {}",
+                row.len(),
+                self.columns.len()
+            )));
+        }
+        self.rows.push(row);
+        Ok(())
+    }
+
+    /// The table as CSV text (comment header, column names, rows).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::new();
+        for c in &self.comments {
+            for line in c.lines() {
+                s.push_str("# ");
+                s.push_str(line);
+                s.push('\n');
+            }
+        }
+        let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+        let _ = w.write_record(&self.columns);
+        for r in &self.rows {
+            let _ = w.write_record(r);
+        }
+        let body = w.into_inner().unwrap_or_default();
+        s.push_str(&String::from_utf8_lossy(&body));
+        s
+    }
+
+    /// Write the table atomically to `path`.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        crate::io::write_atomic(path, self.to_csv().as_bytes())
+    }
+
+    /// Parse CSV text with optional `#` comment lines before the column names.
+    pub fn parse(text: &str) -> Result<Table> {
+        let mut comments = Vec::new();
+        let mut body = String::new();
+        let mut in_header = true;
+        for line in text.lines() {
+            if in_header && line.starts_with('#') {
+                comments.push(line.trim_start_matches('#').trim_start().to_string());
+            } else {
+                in_header = false;
+                body.push_str(line);
+                body.push('\n');
+            }
+        }
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(false)
+            .from_reader(body.as_bytes());
+        let bad = |e: csv::Error| HaffError::Numerical(format!("malformed CSV: {e}"));
+        let columns: Vec<String> = r
+            .headers()
+            .map_err(bad)?
+            .iter()
+            .map(|s| s.trim().to_string())
+            .collect();
+        let mut rows = Vec::new();
+        for rec in r.records() {
+            rows.push(
+                rec.map_err(bad)?
+                    .iter()
+                    .map(|s| s.trim().to_string())
+                    .collect(),
+            );
+        }
+        Ok(Table {
+            comments,
+            columns,
+            rows,
+        })
+    }
+
+    /// Read and parse a CSV file.
+    pub fn read(path: &Path) -> Result<Table> {
+        let text = std::fs::read_to_string(path).map_err(|source| HaffError::Io {
+            context: format!("reading {}", path.display()),
+            source,
+        })?;
+        Table::parse(&text)
+    }
+
+    /// Index of the column whose name, with any bracketed unit removed, equals `base`.
+    pub fn column(&self, base: &str) -> Option<usize> {
+        self.columns.iter().position(|c| base_name(c) == base)
+    }
+
+    /// Values of column `base` parsed as numbers (`None` for empty or unparsable cells).
+    pub fn numbers(&self, base: &str) -> Option<Vec<Option<f64>>> {
+        let j = self.column(base)?;
+        Some(
+            self.rows
+                .iter()
+                .map(|r| {
+                    r.get(j)
+                        .and_then(|s| s.parse::<f64>().ok())
+                        .filter(|x| x.is_finite())
+                })
+                .collect(),
+        )
+    }
+}
+
+/// A column name without its bracketed unit: `"time [d sqrt(m/T0)]"` → `"time"`.
+pub fn base_name(column: &str) -> &str {
+    column.split('[').next().unwrap_or("").trim()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_with_comments_units_and_missing_values() {
+        let mut t = Table::new(["xi", "d [d^2]", "note"]);
+        t.comment("haff test\nsecond line");
+        t.push(vec![num(1.25), cell(None), "a,b".into()]).unwrap();
+        assert!(t.push(vec![num(1.0)]).is_err());
+        let back = Table::parse(&t.to_csv()).unwrap();
+        assert_eq!(back, t.clone_with_split_comments());
+        assert_eq!(back.column("d"), Some(1));
+        assert_eq!(back.numbers("d").unwrap(), vec![None]);
+        assert_eq!(back.numbers("xi").unwrap(), vec![Some(1.25)]);
+    }
+
+    impl Table {
+        fn clone_with_split_comments(&self) -> Table {
+            let mut t = self.clone();
+            t.comments = self
+                .comments
+                .iter()
+                .flat_map(|c| c.lines().map(String::from))
+                .collect();
+            t
+        }
+    }
+}
