@@ -9,7 +9,7 @@
 //!    (THEORY.md §5), i.e. `−d ln T/dt ∝ T^{1/2}`. The history is cut into `C` chunks of
 //!    equal rise of `y` (equal steps of Haff's τ), each chunk's slope `s_c` is fitted, the
 //!    reference `s_ref` is the median of the first half of the chunks, and the state ends at
-//!    the first chunk from which `|s_c/s_ref − 1|` exceeds `departure` in two consecutive
+//!    the first chunk after the first from which `|s_c/s_ref − 1|` exceeds `departure` in two consecutive
 //!    chunks (clusters and vortices slow the cooling, so `s_c` falls).
 
 use super::stats::fit_line;
@@ -108,33 +108,39 @@ fn detect(ts: &Timeseries, o: &HomogeneousOptions) -> Option<usize> {
     if !(y1 > y0) || o.chunks < 4 {
         return None;
     }
-    // chunk boundaries where the running maximum of y first passes equally spaced levels
+    // chunk boundaries where the running maximum of y first passes equally spaced
+    // levels, each chunk holding at least MIN_ROWS rows (log-spaced output is sparse late)
+    const MIN_ROWS: usize = 4;
+    let mut runmax = y.clone();
+    for i in 1..n {
+        runmax[i] = runmax[i].max(runmax[i - 1]);
+    }
     let mut bounds = vec![0usize];
-    let mut running = y0;
     for c in 1..o.chunks {
         let level = y0 + (y1 - y0) * c as f64 / o.chunks as f64;
-        let start = *bounds.last().unwrap_or(&0);
-        let idx = (start..n).find(|&i| {
-            running = running.max(y[i]);
-            running >= level
-        })?;
-        bounds.push(idx.max(start + 1));
+        let last = *bounds.last().unwrap_or(&0);
+        let idx = runmax.partition_point(|&v| v < level).max(last + MIN_ROWS);
+        if idx + MIN_ROWS > n {
+            break;
+        }
+        if idx > last {
+            bounds.push(idx);
+        }
     }
     bounds.push(n);
-    let mut slopes = Vec::new();
-    for w in bounds.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        if b < a + 3 {
-            return None; // too few rows per chunk for a slope
-        }
-        slopes.push((a, fit_line(&ts.time[a..b], &y[a..b]).slope));
+    if bounds.len() < 5 {
+        return None; // fewer than four chunks: too short to judge
     }
+    let slopes: Vec<(usize, f64)> = bounds
+        .windows(2)
+        .map(|w| (w[0], fit_line(&ts.time[w[0]..w[1]], &y[w[0]..w[1]]).slope))
+        .collect();
     let half = slopes.len() / 2;
     let mut early: Vec<f64> = slopes[..half].iter().map(|s| s.1).collect();
     early.sort_by(f64::total_cmp);
     let s_ref = early[early.len() / 2];
     let off = |s: f64| (s / s_ref - 1.0).abs() > o.departure;
-    (half..slopes.len())
+    (1..slopes.len())
         .find(|&c| off(slopes[c].1) && slopes.get(c + 1).is_none_or(|s| off(s.1)))
         .map(|c| slopes[c].0.max(1))
 }

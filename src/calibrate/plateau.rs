@@ -7,11 +7,13 @@
 //! the DEM writes log-spaced output), it is a plateau when both
 //! 1. the straight-line trend of `m_b` against `x_b` changes the ratio across the
 //!    segment by `|Δ| ≤ k·SE(Δ) + ε|m̄|`, and
-//! 2. the first block (where a decaying transient lives) lies within
-//!    `k · s_rest · √(1 + 1/(B−1))` + `ε|m̄|` of the mean of the other blocks
-//!    (`s_rest` their standard deviation),
+//! 2. every block (a decaying transient lives in the first) lies within
+//!    `k · s_b · √(1 − 1/B) + ε|m̄|` of the mean `m̄`,
 //!
-//! with `k` standard errors (default 3) and a relative drift `ε` regarded as physically
+//! where `s_b` is the standard error of one block mean from successive differences
+//! (von Neumann), which a smooth drift hardly inflates (see `block_sigma`),
+//!
+//! with `k` standard errors (default 3.5) and a relative drift `ε` regarded as physically
 //! flat (default 0.5 %). The earliest `j` (searched in steps of a fraction of the window)
 //! whose segment passes and still holds at least `min_fraction` of the window and
 //! `min_points` points starts the plateau; none passing means "no plateau".
@@ -89,7 +91,20 @@ impl Plateau {
     }
 }
 
-/// Does `values` (at block abscissae `x`) pass the two-part flatness test?
+/// Standard error of one block mean: the larger of the von Neumann estimate from
+/// successive block means, `√(Σ (m_{b+1} − m_b)² / (2(B−1)))` (it includes the noise's
+/// time correlation at the block scale and is insensitive to a smooth drift), and the
+/// point-level von Neumann estimate over `√(points per block)` (a floor for few blocks).
+fn block_sigma(values: &[f64], m: &[f64]) -> f64 {
+    let vn = |x: &[f64]| {
+        (x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum::<f64>() / (2.0 * (x.len() - 1) as f64))
+            .sqrt()
+    };
+    let per_block = values.len() as f64 / m.len() as f64;
+    vn(m).max(vn(values) / per_block.sqrt())
+}
+
+/// Does `values` (at abscissae `x`) pass the two-part flatness test?
 fn is_flat(x: &[f64], values: &[f64], o: &PlateauOptions) -> bool {
     let (cx, m) = block_means(x, values, o.blocks);
     if m.len() < 4 {
@@ -97,15 +112,19 @@ fn is_flat(x: &[f64], values: &[f64], o: &PlateauOptions) -> bool {
     }
     let mbar = mean(&m);
     let floor = o.rel_tol * mbar.abs() + 1e-12 * mbar.abs();
+    let sb = block_sigma(values, &m);
+    // trend: slope of the block means with known noise sb, SE(slope) = sb / √Sxx
     let line = fit_line(&cx, &m);
+    let mx = mean(&cx);
+    let sxx: f64 = cx.iter().map(|c| (c - mx).powi(2)).sum();
     let span = cx[cx.len() - 1] - cx[0];
-    let drift_ok = (line.slope * span).abs() <= o.k_sigma * line.slope_error * span + floor;
-    let rest = &m[1..];
-    let s_rest = std_dev(rest);
+    let drift_ok = (line.slope * span).abs() <= o.k_sigma * sb / sxx.sqrt() * span + floor;
+    // no block (a transient lives in the first) strays from the mean
     let b = m.len() as f64;
-    let first_ok =
-        (m[0] - mean(rest)).abs() <= o.k_sigma * s_rest * (1.0 + 1.0 / (b - 1.0)).sqrt() + floor;
-    drift_ok && first_ok
+    let dev_ok = m
+        .iter()
+        .all(|v| (v - mbar).abs() <= o.k_sigma * sb * (1.0 - 1.0 / b).sqrt() + floor);
+    drift_ok && dev_ok
 }
 
 /// Find the plateau of `values` (a ratio at `times`, `d √(m/T(0))`) within the rows

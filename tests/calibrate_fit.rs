@@ -1,0 +1,255 @@
+//! The D_RS fit, plateau detection and the end of the homogeneous state, on synthetic
+//! cooling histories whose answers are known (THEORY.md §5, §7).
+
+use haff::calibrate::analysis::{AnalysisOptions, analyse_run, curve};
+use haff::calibrate::fit::{CoolingCurve, fit_d_rs, measured_gamma};
+use haff::calibrate::homogeneous::{EndSource, HomogeneousOptions, homogeneous_end};
+use haff::calibrate::plateau::{Plateau, PlateauOptions, detect};
+use haff::calibrate::runner::{MeanFieldRunner, SceneSpec};
+use haff::calibrate::stats::{mean, std_dev};
+use haff::dem::state::Damping;
+use haff::geometry::Rod;
+use haff::theory::{Method, cooling, reference};
+use rand::{Rng, SeedableRng};
+
+fn scene(xi: f64, beta: f64, seed: u64) -> SceneSpec {
+    SceneSpec {
+        n: 4096,
+        beta,
+        xi,
+        alpha: 0.9,
+        eta: 0.007,
+        seed,
+        damping: Damping::ContactMass,
+        until_temperature: 0.01,
+    }
+}
+
+fn curves_for(
+    runner: &MeanFieldRunner,
+    xi: f64,
+    betas: &[f64],
+    seed: u64,
+    o: &AnalysisOptions,
+) -> Vec<CoolingCurve> {
+    betas
+        .iter()
+        .map(|&b| {
+            let s = scene(xi, b, seed);
+            let ts = runner.timeseries(&s).unwrap();
+            let a = analyse_run(&s, &ts, None, o);
+            curve(&s, &ts, &a, o.chi)
+        })
+        .collect()
+}
+
+/// The fit recovers the D_RS the synthetic gas was made with (0.85 × the mean-field
+/// value, noise 1 % per partial temperature and row), within 4 of its reported
+/// (curvature) standard errors for each of 6 seeds, and the mean over seeds within 4
+/// standard errors of the mean; the exact mean-field value lies many errors away, so the
+/// test can tell the two apart.
+#[test]
+fn fit_recovers_a_known_d_rs_within_its_uncertainty() {
+    let runner = MeanFieldRunner {
+        d_rs_factor: 0.85,
+        noise: 0.01,
+        ..MeanFieldRunner::default()
+    };
+    let o = AnalysisOptions::default();
+    for xi in [1.5, 3.0] {
+        let rod = Rod::new(xi).unwrap();
+        let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+        let exact = reference::d_rs_closed_form(&rod);
+        let truth = runner.true_d_rs(xi).unwrap();
+        let mut fits = Vec::new();
+        for seed in 1..=6 {
+            let c = curves_for(&runner, xi, &[0.25, 0.5, 0.75, 1.0], seed, &o);
+            let f = fit_d_rs(&c, d_rr, exact).unwrap();
+            assert!(f.points > 100, "fit window too small: {} points", f.points);
+            // 4 standard errors: a 6e-5 two-sided chance per seed for a correct error
+            assert!(
+                (f.d_rs - truth).abs() <= 4.0 * f.curvature_error,
+                "xi {xi} seed {seed}: fit {} ± {} vs true {truth}",
+                f.d_rs,
+                f.curvature_error
+            );
+            assert!(
+                (f.d_rs - exact).abs() > 10.0 * f.curvature_error,
+                "fit cannot tell the true from the exact value"
+            );
+            fits.push(f.d_rs);
+        }
+        let (m, se) = (mean(&fits), std_dev(&fits) / (fits.len() as f64).sqrt());
+        assert!(
+            (m - truth).abs() <= 4.0 * se,
+            "xi {xi}: mean over seeds {m} ± {se} vs {truth}"
+        );
+    }
+}
+
+/// Without the pair correlation χ(η) the fit absorbs it: on data made with χ the χ-free
+/// fit returns D_RS larger by the amount that raises Γ̃_o by χ ≈ 1.018 — a bias far
+/// outside its error, showing where χ enters.
+#[test]
+fn chi_enters_the_cooling_rate() {
+    let runner = MeanFieldRunner {
+        d_rs_factor: 0.85,
+        noise: 0.002,
+        ..MeanFieldRunner::default()
+    };
+    let xi = 3.0;
+    let rod = Rod::new(xi).unwrap();
+    let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+    let exact = reference::d_rs_closed_form(&rod);
+    let on = AnalysisOptions::default();
+    let off = AnalysisOptions { chi: false, ..on };
+    let beta = 0.5;
+    let f_on = fit_d_rs(&curves_for(&runner, xi, &[beta], 1, &on), d_rr, exact).unwrap();
+    let f_off = fit_d_rs(&curves_for(&runner, xi, &[beta], 1, &off), d_rr, exact).unwrap();
+    // χ Γ̃_o(D_on) = Γ̃_o(D_off) with Γ̃_o linear in D: solve for the expected D_off
+    let chi = haff::calibrate::fit::chi_carnahan_starling(0.007);
+    let g_on = haff::calibrate::fit::gamma_o(beta, d_rr, f_on.d_rs);
+    let expected_off = f_on.d_rs + (chi - 1.0) * g_on / haff::calibrate::fit::dgamma_o_d_drs(beta);
+    let tol = 4.0 * f_on.curvature_error.hypot(f_off.curvature_error);
+    assert!(
+        (f_off.d_rs - expected_off).abs() <= tol,
+        "{} vs {expected_off} ± {tol}",
+        f_off.d_rs
+    );
+    assert!((f_off.d_rs - f_on.d_rs).abs() > 10.0 * tol);
+}
+
+/// A run whose rods alone cannot constrain D_RS (β = 1) is refused, not fitted.
+#[test]
+fn unconstrained_fit_is_an_error() {
+    let runner = MeanFieldRunner::default();
+    let c = curves_for(&runner, 2.0, &[1.0], 1, &AnalysisOptions::default());
+    let e = fit_d_rs(&c, 1.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("not constrained"), "{e}");
+}
+
+/// The measured Γ̃ of a noiseless synthetic run equals the Γ̃_o it was made with, to the
+/// round-off of a straight-line fit (1e-9 relative).
+#[test]
+fn measured_gamma_of_an_exact_haff_run() {
+    let runner = MeanFieldRunner {
+        noise: 0.0,
+        d_rs_factor: 0.9,
+        ..MeanFieldRunner::default()
+    };
+    let s = scene(2.0, 0.5, 1);
+    let ts = runner.timeseries(&s).unwrap();
+    let o = AnalysisOptions::default();
+    let a = analyse_run(&s, &ts, None, &o);
+    let rod = Rod::new(2.0).unwrap();
+    let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+    let g = haff::calibrate::fit::gamma_o(0.5, d_rr, runner.true_d_rs(2.0).unwrap());
+    let (m, _) = measured_gamma(&curve(&s, &ts, &a, true)).unwrap();
+    assert!((m / g - 1.0).abs() < 1e-9, "{m} vs {g}");
+    assert_eq!(a.end.source, EndSource::WholeRun);
+}
+
+fn log_times(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| 0.01 * 1e4f64.powf(i as f64 / (n - 1) as f64))
+        .collect()
+}
+
+fn noisy(f: impl Fn(f64) -> f64, t: &[f64], sd: f64, seed: u64) -> Vec<f64> {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    t.iter()
+        .map(|&t| {
+            // sum of 12 uniforms minus 6: a unit-variance near-normal deviate
+            let g: f64 = (0..12).map(|_| rng.random::<f64>()).sum::<f64>() - 6.0;
+            f(t) + sd * g
+        })
+        .collect()
+}
+
+/// A plateau placed after an exponential transient is found: its value lies within 4 of
+/// its standard errors of the true level (so what is left of the transient does not bias
+/// it) and its start lies after the transient has fallen below a quarter of its amplitude
+/// (5 per-point noise deviations: the test judges block means, over which a remnant of a
+/// few point deviations that decays within the first block averages out). 5 noise seeds.
+#[test]
+fn plateau_placed_in_synthetic_data_is_found() {
+    let t = log_times(300);
+    let (level, amp, t_relax, sd) = (0.8, 0.2, 1.0, 0.01);
+    for seed in 1..=5 {
+        let v = noisy(|t| level + amp * (-t / t_relax).exp(), &t, sd, seed);
+        match detect(&t, &v, 0, t.len(), &PlateauOptions::default()) {
+            Plateau::Found {
+                start,
+                mean,
+                error,
+                points,
+                ..
+            } => {
+                assert!(
+                    (mean - level).abs() <= 4.0 * error,
+                    "seed {seed}: {mean} ± {error}"
+                );
+                assert!(
+                    error < sd,
+                    "block error {error} not below the per-point noise"
+                );
+                let left = amp * (-start / t_relax).exp();
+                assert!(
+                    left < amp / 4.0,
+                    "seed {seed}: plateau starts at t = {start} with transient {left} left"
+                );
+                assert!(points >= 75);
+            }
+            Plateau::None => panic!("seed {seed}: no plateau found"),
+        }
+    }
+}
+
+/// No plateau where there is none: a ratio drifting as a power of time (10 % per decade,
+/// far above the 0.5 % flat tolerance) and a steady linear ramp both report none.
+#[test]
+fn no_plateau_where_the_ratio_drifts() {
+    let t = log_times(300);
+    for seed in 1..=5 {
+        let drift = noisy(|t| 0.8 * (t / 0.01).powf(0.04), &t, 0.01, seed);
+        assert_eq!(
+            detect(&t, &drift, 0, t.len(), &PlateauOptions::default()),
+            Plateau::None,
+            "power-law drift, seed {seed}"
+        );
+        let ramp = noisy(|t| 0.7 + 0.01 * t, &t, 0.005, seed);
+        assert_eq!(
+            detect(&t, &ramp, 0, t.len(), &PlateauOptions::default()),
+            Plateau::None,
+            "ramp, seed {seed}"
+        );
+    }
+}
+
+/// The end of the homogeneous state: with clustering imitated beyond τ = 3 (cooling
+/// slope halved) the detection ends the window within one chunk of τ = 3 (chunks are
+/// 0.75 wide in τ here), and the producer's flag or `homogeneous_until` take precedence.
+#[test]
+fn homogeneous_end_is_detected_and_flags_win() {
+    let runner = MeanFieldRunner {
+        cluster_tau: Some(3.0),
+        noise: 0.005,
+        ..MeanFieldRunner::default()
+    };
+    let s = scene(2.0, 0.5, 3);
+    let mut ts = runner.timeseries(&s).unwrap();
+    let o = HomogeneousOptions::default();
+    let end = homogeneous_end(&ts, None, &o);
+    assert_eq!(end.source, EndSource::Detected);
+    let tau_end = ts.tau[end.rows - 1];
+    assert!(
+        (2.2..=3.8).contains(&tau_end),
+        "detected end at tau = {tau_end}"
+    );
+    let from_json = homogeneous_end(&ts, Some(ts.time[50]), &o);
+    assert_eq!((from_json.rows, from_json.source), (51, EndSource::RunJson));
+    let flags: Vec<bool> = (0..ts.len()).map(|i| i < 100).collect();
+    ts.homogeneous = Some(flags);
+    let flagged = homogeneous_end(&ts, Some(ts.time[50]), &o);
+    assert_eq!((flagged.rows, flagged.source), (100, EndSource::Flag));
+}
