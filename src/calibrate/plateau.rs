@@ -44,9 +44,9 @@ impl Default for PlateauOptions {
     fn default() -> Self {
         PlateauOptions {
             blocks: 8,
-            k_sigma: 3.0,
+            k_sigma: 3.5,
             rel_tol: 0.005,
-            min_fraction: 0.25,
+            min_fraction: 0.1,
             min_points: 16,
             step_fraction: 0.025,
         }

@@ -191,7 +191,7 @@ impl Default for MeanFieldRunner {
             d_rs_factor: 0.9,
             tr_over_ts: 1.0,
             theta_excess: 0.4,
-            tau_transient: 0.3,
+            tau_transient: 0.1,
             noise: 0.005,
             rows: 240,
             cluster_tau: None,

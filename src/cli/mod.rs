@@ -1,8 +1,10 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub mod calibrate;
 pub mod format;
 pub mod gamma;
+pub mod plot;
 
 use clap::{Parser, Subcommand};
 
@@ -20,12 +22,18 @@ pub struct Cli {
 pub enum Command {
     /// Cooling coefficient Γ̃ of Eq. (12) for a mixture, with its error.
     Gamma(gamma::GammaArgs),
+    /// Run the DEM calibration sweep: plateaus, the D_RS fit, tables and figures.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Draw one figure (SVG) from the tables and runs.
+    Plot(plot::PlotArgs),
 }
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Gamma(a) => gamma::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
 

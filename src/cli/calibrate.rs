@@ -1,0 +1,234 @@
+//! `haff calibrate`: run a grid of DEM scenes (reusing finished runs, resuming unfinished
+//! ones, one shard at a time if asked), then fit `D_RS(ξ)`, find the plateaus and write
+//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; THEORY.md §5, §7).
+
+use super::parse;
+use crate::HaffError;
+use crate::calibrate::analysis::AnalysisOptions;
+use crate::calibrate::figures;
+use crate::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner};
+use crate::calibrate::sweep::{self, Grid, Predictions, Shard};
+use crate::dem::state::Damping;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// Contact damping model (`haff dem --damping`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DampingChoice {
+    /// γ from the contact's own effective mass (the kinetic theory's model).
+    ContactMass,
+    /// γ from the reduced mass m/2 for every contact (the paper's choice).
+    ReducedMass,
+}
+
+/// Which simulator produces the cooling histories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RunnerChoice {
+    /// The DEM: `haff dem …` of this executable.
+    Dem,
+    /// A synthetic mean-field gas (Haff's law with D_RS = 0.9 × mean field, ratio
+    /// transients, 0.5 % noise): a dry run of the pipeline, not physics.
+    MeanField,
+}
+
+/// Arguments of `haff calibrate`.
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Use the quick grid (ξ ∈ {1.5, 3}, β ∈ {0.5, 1}, α = 0.9, 2 seeds, N = 512, to T/T(0) = 0.05).
+    #[arg(long)]
+    pub quick: bool,
+    /// Directory for the tables (and `figures/`).
+    #[arg(long, default_value = "tables")]
+    pub out: PathBuf,
+    /// Directory for the raw runs (one subdirectory per scene).
+    #[arg(long, default_value = "runs")]
+    pub runs: PathBuf,
+    /// Run only part i of n of the grid (e.g. 3/8); join the parts with --merge.
+    #[arg(long, value_parser = Shard::parse, conflicts_with = "merge")]
+    pub shard: Option<Shard>,
+    /// Run nothing: join the finished runs of the whole grid into tables and figures.
+    #[arg(long)]
+    pub merge: bool,
+    /// Seeds per scene (>= 1; default 4, quick 2).
+    #[arg(long, value_parser = parse::count)]
+    pub seeds: Option<u64>,
+    /// Particles per scene (>= 2; default 4096, quick 512).
+    #[arg(long, value_parser = parse::count)]
+    pub n: Option<u64>,
+    /// Aspect ratios ξ, comma-separated (each >= 1; overrides the grid's).
+    #[arg(long, value_delimiter = ',', value_parser = parse::aspect_ratio)]
+    pub xi: Option<Vec<f64>>,
+    /// Rod fractions β, comma-separated (each in [0, 1]).
+    #[arg(long, value_delimiter = ',', value_parser = parse::unit_interval)]
+    pub beta: Option<Vec<f64>>,
+    /// Restitution coefficients α, comma-separated (each in (0, 1]).
+    #[arg(long, value_delimiter = ',', value_parser = parse::unit_interval)]
+    pub alpha: Option<Vec<f64>>,
+    /// Packing fraction η (in (0, 0.3); default 0.007).
+    #[arg(long, value_parser = parse::positive)]
+    pub eta: Option<f64>,
+    /// End of each run, T/T(0) (in (0, 1); default 0.01, quick 0.05).
+    #[arg(long, value_parser = parse::positive)]
+    pub until_temperature: Option<f64>,
+    /// Contact damping model of the DEM.
+    #[arg(long, value_enum, default_value_t = DampingChoice::ContactMass)]
+    pub damping: DampingChoice,
+    /// Simulator.
+    #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
+    pub runner: RunnerChoice,
+    /// Leave the pair correlation χ(η) out of τ (the paper's ideal-gas comparison).
+    #[arg(long)]
+    pub no_chi: bool,
+    /// Predicted cooling-state ratios (CSV with xi, beta, alpha, t_r_over_t_s,
+    /// theta_over_t_r, t_r_over_t — `tables/hcs_ratios.csv`), shown beside the plateaus.
+    #[arg(long)]
+    pub predicted: Option<PathBuf>,
+    /// Write the tables only, no figures.
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+/// The grid the arguments select, checked (one-line errors naming the flag).
+pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
+    let mut g = if a.quick {
+        Grid::quick()
+    } else {
+        Grid::paper()
+    };
+    if let Some(v) = &a.xi {
+        g.xi = v.clone();
+    }
+    if let Some(v) = &a.beta {
+        g.beta = v.clone();
+    }
+    if let Some(v) = &a.alpha {
+        if let Some(&bad) = v.iter().find(|&&x| x <= 0.0) {
+            return Err(HaffError::range(
+                "--alpha",
+                bad,
+                "each restitution coefficient must be in (0, 1]",
+            ));
+        }
+        g.alpha = v.clone();
+    }
+    if let Some(s) = a.seeds {
+        g.seeds = s;
+    }
+    if let Some(n) = a.n {
+        g.n = n;
+    }
+    if let Some(e) = a.eta {
+        if e >= 0.3 {
+            return Err(HaffError::range(
+                "--eta",
+                e,
+                "the packing fraction must be in (0, 0.3)",
+            ));
+        }
+        g.eta = e;
+    }
+    if let Some(t) = a.until_temperature {
+        if t >= 1.0 {
+            return Err(HaffError::range(
+                "--until-temperature",
+                t,
+                "the end temperature T/T(0) must be in (0, 1)",
+            ));
+        }
+        g.until_temperature = t;
+    }
+    g.damping = match a.damping {
+        DampingChoice::ContactMass => Damping::ContactMass,
+        DampingChoice::ReducedMass => Damping::ReducedMass,
+    };
+    sweep::check_grid(&g)?;
+    Ok(g)
+}
+
+/// Run `haff calibrate`.
+pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
+    let g = grid(&a)?;
+    let runner: Box<dyn SceneRunner> = match a.runner {
+        RunnerChoice::Dem => Box::new(ProcessRunner::current()?),
+        RunnerChoice::MeanField => Box::new(MeanFieldRunner::default()),
+    };
+    let predictions = a.predicted.as_deref().map(Predictions::read).transpose()?;
+    let all = g.scenes();
+    if !a.merge {
+        let scenes = a.shard.map_or_else(|| all.clone(), |s| s.select(&all));
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(scenes.len() as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} scenes  {elapsed_precise} (eta {eta})  {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        let start = std::time::Instant::now();
+        let rep = sweep::run_scenes(&scenes, runner.as_ref(), &a.runs, &mut |_, _, s, _| {
+            if let Some(b) = &bar {
+                b.set_message(s.dir_name());
+                b.inc(1);
+            }
+        });
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        let rep = rep?;
+        println!(
+            "{} scenes: {} run now, {} reused, in {:.1} s (runs in {})",
+            scenes.len(),
+            rep.ran,
+            rep.reused,
+            start.elapsed().as_secs_f64(),
+            a.runs.display()
+        );
+        if let Some(s) = a.shard {
+            println!(
+                "shard {}/{} finished; when every shard has, join them with `haff calibrate --merge` (same grid flags)",
+                s.index, s.count
+            );
+            return Ok(());
+        }
+    }
+    let o = AnalysisOptions {
+        chi: !a.no_chi,
+        ..AnalysisOptions::default()
+    };
+    let loaded = sweep::load_runs(&all, &a.runs, &o)?;
+    let cal = sweep::calibrate(&g, &loaded, &o, &runner.name(), predictions.as_ref())?;
+    sweep::write_tables(&cal, &a.out)?;
+    for p in sweep::table_paths(&a.out) {
+        println!("wrote {}", p.display());
+    }
+    if !a.no_figures {
+        for p in figures::write_all(
+            &cal,
+            &loaded,
+            &a.out.join("figures"),
+            predictions.as_ref(),
+            &[],
+        )? {
+            println!("wrote {}", p.display());
+        }
+    }
+    for f in cal.fits.iter().filter(|f| f.beta.is_none()) {
+        match (f.fit, f.error()) {
+            (Some(fit), Some(err)) => println!(
+                "xi = {}, alpha = {}: D_RS fit = {} d^2 (mean field {:.6} d^2, D_RR {:.6} d^2)",
+                f.xi,
+                f.alpha,
+                super::format::with_error(fit.d_rs, err),
+                f.d_rs_exact,
+                f.d_rr
+            ),
+            _ => println!(
+                "xi = {}, alpha = {}: D_RS not constrained by this grid (needs 0 < beta < 1)",
+                f.xi, f.alpha
+            ),
+        }
+    }
+    Ok(())
+}
