@@ -1,0 +1,395 @@
+//! The calibration sweep end to end with the synthetic mean-field runner: tables and
+//! figures are written and hold what they should; an interrupted sweep resumes to the
+//! same tables; shards joined by `--merge` equal the unsharded sweep; the CLI rejects bad
+//! input with one line and status 2.
+
+use haff::calibrate::analysis::AnalysisOptions;
+use haff::calibrate::figures;
+use haff::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
+use haff::calibrate::sweep::{self, Grid, Shard};
+use haff::table::Table;
+use std::path::Path;
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn small_grid() -> Grid {
+    Grid {
+        xi: vec![1.5, 3.0],
+        beta: vec![0.25, 0.75, 1.0],
+        alpha: vec![0.9],
+        seeds: 3,
+        ..Grid::quick()
+    }
+}
+
+/// Run, analyse and write tables + figures; returns the two table texts.
+fn sweep_to(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (String, String) {
+    sweep::run_scenes(&grid.scenes(), runner, runs, &mut |_, _, _, _| {}).unwrap();
+    merge(grid, runner, runs, out)
+}
+
+fn merge(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (String, String) {
+    let o = AnalysisOptions::default();
+    let loaded = sweep::load_runs(&grid.scenes(), runs, &o).unwrap();
+    let cal = sweep::calibrate(grid, &loaded, &o, &runner.name(), None).unwrap();
+    sweep::write_tables(&cal, out).unwrap();
+    figures::write_all(&cal, &loaded, &out.join("figures"), None, &[]).unwrap();
+    let [f, p] = sweep::table_paths(out);
+    (
+        std::fs::read_to_string(f).unwrap(),
+        std::fs::read_to_string(p).unwrap(),
+    )
+}
+
+/// Legend entries of an SVG written by `haff::plot` (its `<text>` contents), after
+/// checking that the file parses as XML.
+fn svg_texts(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&text)
+        .unwrap_or_else(|e| panic!("{}: not XML: {e}", path.display()));
+    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(|s| s.trim().to_string())
+        .collect()
+}
+
+/// The quick sweep: both tables with their `#` headers and expected columns, the fitted
+/// D_RS per ξ within 4 reported errors of the synthetic truth, empty (not 0) where β = 1
+/// leaves it unconstrained, the θ/T_R plateau within 4 errors of the synthetic plateau,
+/// T_R/T_S "n/a" without spheres, and each SVG parsing with one legend entry per series.
+#[test]
+fn quick_sweep_writes_tables_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let (runs, out) = (dir.path().join("runs"), dir.path().join("tables"));
+    let grid = small_grid();
+    let runner = MeanFieldRunner::default();
+    let (fit_csv, plateau_csv) = sweep_to(&grid, &runner, &runs, &out);
+
+    let fit = Table::parse(&fit_csv).unwrap();
+    assert!(
+        fit.comments
+            .iter()
+            .any(|c| c.starts_with("haff ") && c.contains(env!("CARGO_PKG_VERSION")))
+    );
+    assert!(fit.comments.iter().any(|c| c.starts_with("units:")));
+    assert!(fit.comments.iter().any(|c| c.starts_with("method:")));
+    assert!(fit.comments.iter().any(|c| c.starts_with("grid:")));
+    for c in [
+        "xi",
+        "alpha",
+        "beta",
+        "d_rs_fit",
+        "d_rs_fit_err",
+        "d_rs_exact",
+        "d_rr",
+        "d_rs_fit_over_a_ss",
+        "d_rr_over_a_ss",
+        "chi",
+    ] {
+        assert!(fit.column(c).is_some(), "d_rs_fit.csv lacks {c}");
+    }
+    assert!(
+        fit.columns.iter().any(|c| c == "d_rs_fit [d^2]"),
+        "units in brackets"
+    );
+    // per (ξ, α): one 'all' row and one per β
+    assert_eq!(
+        fit.rows.len(),
+        grid.xi.len() * grid.alpha.len() * (1 + grid.beta.len())
+    );
+    let (b, d, e) = (
+        fit.column("beta").unwrap(),
+        fit.numbers("d_rs_fit").unwrap(),
+        fit.numbers("d_rs_fit_err").unwrap(),
+    );
+    let xi_col = fit.numbers("xi").unwrap();
+    for (i, row) in fit.rows.iter().enumerate() {
+        let truth = runner.true_d_rs(xi_col[i].unwrap()).unwrap();
+        if row[b] == "1" {
+            assert_eq!((d[i], e[i]), (None, None), "beta = 1 must leave D_RS empty");
+            assert_eq!(row[fit.column("d_rs_fit").unwrap()], "");
+        } else {
+            let (d, e) = (d[i].unwrap(), e[i].unwrap());
+            assert!(
+                (d - truth).abs() <= 4.0 * e,
+                "row {i}: {d} ± {e} vs {truth}"
+            );
+        }
+    }
+
+    let pl = Table::parse(&plateau_csv).unwrap();
+    assert_eq!(
+        pl.rows.len(),
+        grid.xi.len() * grid.beta.len() * grid.alpha.len()
+    );
+    for c in [
+        "t_r_over_t_s",
+        "theta_over_t_r_err",
+        "t_r_over_t_status",
+        "t_r_over_t_equipartition",
+        "theta_over_t_r_predicted",
+        "gamma_measured",
+        "gamma_eq12_at_plateau",
+        "homogeneous_end",
+    ] {
+        assert!(pl.column(c).is_some(), "plateaus.csv lacks {c}");
+    }
+    let (xs, bs) = (pl.numbers("xi").unwrap(), pl.numbers("beta").unwrap());
+    let (th, the) = (
+        pl.numbers("theta_over_t_r").unwrap(),
+        pl.numbers("theta_over_t_r_err").unwrap(),
+    );
+    let st = pl.column("t_r_over_t_s_status").unwrap();
+    for i in 0..pl.rows.len() {
+        let want = runner.theta_plateau(xs[i].unwrap());
+        let (v, e) = (th[i].expect("theta/T_R plateau"), the[i].unwrap());
+        assert!((v - want).abs() <= 4.0 * e, "theta/T_R {v} ± {e} vs {want}");
+        assert_eq!(
+            pl.rows[i][st],
+            if bs[i] == Some(1.0) { "n/a" } else { "plateau" }
+        );
+    }
+
+    let figs = out.join("figures");
+    let collapse = svg_texts(&figs.join("fig6_collapse.svg"));
+    let scenes = grid.xi.len() * grid.beta.len() * grid.alpha.len();
+    assert_eq!(
+        collapse.iter().filter(|t| t.starts_with("ξ=")).count(),
+        scenes,
+        "one collapse series per scene"
+    );
+    assert!(collapse.iter().any(|t| t.contains("(1 + τ)^-2")));
+    assert!(
+        collapse.iter().any(|t| t.contains("τ (Haff time")),
+        "x axis label"
+    );
+    let theta = svg_texts(&figs.join("fig4_theta_over_t_r.svg"));
+    assert_eq!(theta.iter().filter(|t| t.starts_with("ξ=")).count(), scenes);
+    assert!(theta.iter().any(|t| t == "equipartition"));
+    assert!(
+        theta.iter().any(|t| t.contains("[d sqrt(m/T(0))]")),
+        "time axis with units"
+    );
+    let trts = svg_texts(&figs.join("fig3_t_r_over_t_s.svg"));
+    assert_eq!(
+        trts.iter().filter(|t| t.starts_with("ξ=")).count(),
+        grid.xi.len() * 2,
+        "T_R/T_S only where both species exist"
+    );
+    let trt = svg_texts(&figs.join("fig5_t_r_over_t.svg"));
+    assert_eq!(
+        trt.iter()
+            .filter(|t| t.starts_with("equipartition β="))
+            .count(),
+        grid.beta.len()
+    );
+    let d7 = svg_texts(&figs.join("fig7_d_coefficients.svg"));
+    assert!(d7.iter().any(|t| t.starts_with("D_RR (mean field")));
+    assert!(d7.iter().any(|t| t.starts_with("D_RS (mean field")));
+    assert_eq!(
+        d7.iter().filter(|t| t.starts_with("D_RS fitted")).count(),
+        grid.alpha.len()
+    );
+}
+
+/// A runner that fails once `limit` scenes have run (an interrupted sweep).
+struct FailAfter<'a> {
+    inner: &'a MeanFieldRunner,
+    limit: usize,
+    count: AtomicUsize,
+}
+
+impl SceneRunner for FailAfter<'_> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+        if self.count.fetch_add(1, Ordering::SeqCst) >= self.limit {
+            anyhow::bail!("interrupted");
+        }
+        self.inner.run(scene, dir)
+    }
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+}
+
+/// Interrupted after 5 scenes and resumed: the 5 finished scenes are reused (not rerun),
+/// the rest run, and the tables equal those of a sweep straight through, byte for byte.
+#[test]
+fn interrupted_sweep_resumes_to_the_same_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = small_grid();
+    let runner = MeanFieldRunner::default();
+    let straight = sweep_to(
+        &grid,
+        &runner,
+        &dir.path().join("a/runs"),
+        &dir.path().join("a/tables"),
+    );
+
+    let runs = dir.path().join("b/runs");
+    let failing = FailAfter {
+        inner: &runner,
+        limit: 5,
+        count: AtomicUsize::new(0),
+    };
+    let e = sweep::run_scenes(&grid.scenes(), &failing, &runs, &mut |_, _, _, _| {}).unwrap_err();
+    assert!(format!("{e:#}").contains("interrupted"));
+    assert!(
+        sweep::load_runs(&grid.scenes(), &runs, &AnalysisOptions::default()).is_err(),
+        "merge must refuse an incomplete grid"
+    );
+    let rep = sweep::run_scenes(&grid.scenes(), &runner, &runs, &mut |_, _, _, _| {}).unwrap();
+    assert_eq!((rep.reused, rep.ran), (5, grid.scenes().len() - 5));
+    let resumed = merge(&grid, &runner, &runs, &dir.path().join("b/tables"));
+    assert_eq!(resumed, straight);
+    // a third pass runs nothing
+    let rep = sweep::run_scenes(&grid.scenes(), &runner, &runs, &mut |_, _, _, _| {}).unwrap();
+    assert_eq!((rep.reused, rep.ran), (grid.scenes().len(), 0));
+}
+
+/// Shards are disjoint and cover the grid, and `--shard 1/2` + `--shard 2/2` + `--merge`
+/// equals the unsharded sweep, byte for byte.
+#[test]
+fn shards_merge_to_the_unsharded_sweep() {
+    let grid = small_grid();
+    let scenes = grid.scenes();
+    let (s1, s2) = (
+        Shard::parse("1/2").unwrap().select(&scenes),
+        Shard::parse("2/2").unwrap().select(&scenes),
+    );
+    assert_eq!(s1.len() + s2.len(), scenes.len());
+    assert!(s1.iter().all(|a| !s2.contains(a)));
+    for bad in ["0/2", "3/2", "1", "a/b", "1/0"] {
+        assert!(Shard::parse(bad).is_err(), "{bad}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let runner = MeanFieldRunner::default();
+    let whole = sweep_to(
+        &grid,
+        &runner,
+        &dir.path().join("a/runs"),
+        &dir.path().join("a/tables"),
+    );
+    let runs = dir.path().join("b/runs");
+    sweep::run_scenes(&s1, &runner, &runs, &mut |_, _, _, _| {}).unwrap();
+    sweep::run_scenes(&s2, &runner, &runs, &mut |_, _, _, _| {}).unwrap();
+    assert_eq!(
+        merge(&grid, &runner, &runs, &dir.path().join("b/tables")),
+        whole
+    );
+}
+
+/// The process runner passes issue 3's `haff dem` flags, with `--resume` for a partial run.
+#[test]
+fn process_runner_builds_the_dem_command_line() {
+    let r = ProcessRunner {
+        exe: "haff".into(),
+        extra_args: vec!["--backend".into(), "cpu".into()],
+    };
+    let s = small_grid().scenes()[0];
+    let a = r.args(&s, Path::new("runs/x"), true).join(" ");
+    assert_eq!(
+        a,
+        "dem --n 512 --beta 0.25 --xi 1.5 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --resume --backend cpu"
+    );
+}
+
+fn haff(args: &[&str], cwd: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+/// The command line: sharded runs then `--merge` give the tables of the unsharded run;
+/// `--merge` before every shard has run fails naming the missing scenes; bad flags give
+/// one line naming the flag and status 2; `haff plot` regenerates a figure from the
+/// tables and runs alone.
+#[test]
+fn cli_shard_merge_and_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let common = [
+        "calibrate",
+        "--quick",
+        "--runner",
+        "mean-field",
+        "--no-figures",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        common.iter().chain(extra).map(|s| s.to_string()).collect()
+    };
+    let run = |extra: &[&str]| {
+        let a = with(extra);
+        let o = haff(&a.iter().map(String::as_str).collect::<Vec<_>>(), d);
+        assert!(
+            o.status.success(),
+            "{:?}: {}",
+            a,
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    run(&["--out", "t1", "--runs", "r1"]);
+    run(&["--out", "t2", "--runs", "r2", "--shard", "1/2"]);
+    let early = haff(
+        &with(&["--out", "t2", "--runs", "r2", "--merge"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        d,
+    );
+    assert_eq!(early.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&early.stderr).contains("have not finished"));
+    run(&["--out", "t2", "--runs", "r2", "--shard", "2/2"]);
+    run(&["--out", "t2", "--runs", "r2", "--merge"]);
+    for f in ["d_rs_fit.csv", "plateaus.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(d.join("t1").join(f)).unwrap(),
+            std::fs::read_to_string(d.join("t2").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    for (args, flag) in [
+        (vec!["calibrate", "--shard", "3/2"], "--shard"),
+        (vec!["calibrate", "--xi", "0.5"], "--xi"),
+        (vec!["calibrate", "--alpha", "0"], "--alpha"),
+        (vec!["calibrate", "--eta", "0.4"], "--eta"),
+        (vec!["calibrate", "--seeds", "0"], "--seeds"),
+        (vec!["calibrate", "--shard", "1/2", "--merge"], "--merge"),
+    ] {
+        let o = haff(&args, d);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+    let o = haff(
+        &[
+            "plot",
+            "d-coefficients",
+            "--tables",
+            "t2",
+            "--out",
+            "f7.svg",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = haff(
+        &[
+            "plot", "collapse", "--tables", "t2", "--runs", "r2", "--out", "f6.svg",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        svg_texts(&d.join("f6.svg"))
+            .iter()
+            .filter(|t| t.starts_with("ξ="))
+            .count()
+            == 4
+    );
+}
