@@ -74,7 +74,9 @@ pub trait SceneRunner: Sync {
 
 /// The real DEM: spawns `<exe> dem --n N --beta B --xi X --alpha A --eta E --seed S
 /// --until-temperature T --damping D --out DIR --quiet [--resume]` (issue 3's command
-/// line), `--resume` when `DIR` already holds files of an unfinished run.
+/// line), `--resume` when `DIR` holds the DEM's `checkpoint.json` of an unfinished run. A
+/// run counts as done when the command succeeds and `run.json`'s `status`, if present,
+/// starts with `finished`.
 #[derive(Debug, Clone)]
 pub struct ProcessRunner {
     /// The executable (default: the current one, `std::env::current_exe()`).
@@ -126,9 +128,7 @@ impl ProcessRunner {
 
 impl SceneRunner for ProcessRunner {
     fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
-        let resume = std::fs::read_dir(dir)
-            .map(|mut d| d.next().is_some())
-            .unwrap_or(false);
+        let resume = dir.join("checkpoint.json").is_file();
         let out = std::process::Command::new(&self.exe)
             .args(self.args(scene, dir, resume))
             .stdin(std::process::Stdio::null())
@@ -146,6 +146,18 @@ impl SceneRunner for ProcessRunner {
                 scene.dir_name(),
                 out.status
             );
+        }
+        // the DEM marks a complete run with `"status": "finished: <reason>"` in run.json
+        if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("parsing {}/run.json", dir.display()))?;
+            if let Some(st) = v.get("status").and_then(|s| s.as_str()) {
+                anyhow::ensure!(
+                    st.starts_with("finished"),
+                    "haff dem left {} with status '{st}'",
+                    scene.dir_name()
+                );
+            }
         }
         Ok(())
     }

@@ -259,11 +259,15 @@ pub struct LoadedRun {
     pub analysis: RunAnalysis,
 }
 
-/// `homogeneous_until` (time) from a run's `run.json`, if the DEM wrote one.
+/// The time the gas left the homogeneous state, from a run's `run.json`: the DEM's
+/// `homogeneity.left.left_homogeneous_state_at_time` (issue 3), or a top-level
+/// `homogeneous_until`; `None` when the gas stayed homogeneous or the key is absent.
 fn homogeneous_until(dir: &Path) -> Option<f64> {
     let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("homogeneous_until").and_then(|x| x.as_f64())
+    v.get("homogeneous_until")
+        .or_else(|| v.pointer("/homogeneity/left/left_homogeneous_state_at_time"))
+        .and_then(|x| x.as_f64())
 }
 
 /// Read and analyse every run of `scenes` (in parallel; the result keeps their order).

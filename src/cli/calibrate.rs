@@ -83,6 +83,12 @@ pub struct CalibrateArgs {
     /// theta_over_t_r, t_r_over_t — `tables/hcs_ratios.csv`), shown beside the plateaus.
     #[arg(long)]
     pub predicted: Option<PathBuf>,
+    /// Executable providing `haff dem` for --runner dem (default: this one).
+    #[arg(long)]
+    pub dem_exe: Option<PathBuf>,
+    /// Extra argument for every `haff dem` call (repeatable, e.g. --dem-arg=--backend --dem-arg=cpu).
+    #[arg(long, allow_hyphen_values = true)]
+    pub dem_arg: Vec<String>,
     /// Write the tables only, no figures.
     #[arg(long)]
     pub no_figures: bool,
@@ -149,7 +155,14 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let g = grid(&a)?;
     let runner: Box<dyn SceneRunner> = match a.runner {
-        RunnerChoice::Dem => Box::new(ProcessRunner::current()?),
+        RunnerChoice::Dem => {
+            let mut r = ProcessRunner::current()?;
+            if let Some(exe) = &a.dem_exe {
+                r.exe = exe.clone();
+            }
+            r.extra_args = a.dem_arg.clone();
+            Box::new(r)
+        }
         RunnerChoice::MeanField => Box::new(MeanFieldRunner::default()),
     };
     let predictions = a.predicted.as_deref().map(Predictions::read).transpose()?;
