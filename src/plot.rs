@@ -313,7 +313,9 @@ pub fn ratios(
         if tmax > 0.0 {
             series.push(Series {
                 label: l.clone(),
-                points: vec![(tmin, *v), (tmax, *v)],
+                points: (0..=60)
+                    .map(|k| (tmin * (tmax / tmin).powf(k as f64 / 60.0), *v))
+                    .collect(),
                 style: Style::Dashed,
                 color: 7 + k % 3,
             });
