@@ -20,6 +20,8 @@ pub enum Style {
     Dashed,
     /// Markers.
     Points,
+    /// Markers joined by a line.
+    LinePoints,
     /// Markers with symmetric vertical error bars (one half-width per point).
     ErrorBars(Vec<f64>),
 }
@@ -145,7 +147,7 @@ pub fn render(fig: &Figure, size: (u32, u32)) -> Result<String> {
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let legend_w = (size.0 as f64 * 0.3) as u32;
+        let legend_w = (size.0 as f64 * 0.35) as u32;
         let (plot, legend) = root.split_horizontally(size.0 - legend_w);
         let xf = |v: &f64| tick(*v, fig.x_log);
         let yf = |v: &f64| tick(*v, fig.y_log);
@@ -179,6 +181,14 @@ pub fn render(fig: &Figure, size: (u32, u32)) -> Result<String> {
                         .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(2)))
                         .map_err(err)?;
                 }
+                Style::LinePoints => {
+                    chart
+                        .draw_series(LineSeries::new(pts.clone(), c.stroke_width(1)))
+                        .map_err(err)?;
+                    chart
+                        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
+                        .map_err(err)?;
+                }
                 Style::Points => {
                     chart
                         .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
@@ -204,12 +214,12 @@ pub fn render(fig: &Figure, size: (u32, u32)) -> Result<String> {
         // legend panel: one entry per series
         let n = fig.series.len().max(1) as i32;
         let line_h = ((size.1 as i32 - 40) / n).clamp(9, 20);
-        let font = (line_h - 2).clamp(8, 14);
+        let font = (line_h - 2).clamp(8, 12);
         for (i, s) in fig.series.iter().enumerate() {
             let y = 30 + i as i32 * line_h;
             let c = color(s.color);
             match s.style {
-                Style::Points | Style::ErrorBars(_) => legend
+                Style::Points | Style::LinePoints | Style::ErrorBars(_) => legend
                     .draw(&Circle::new((14, y), 4, c.filled()))
                     .map_err(err)?,
                 Style::Line | Style::Dashed => legend
@@ -394,7 +404,7 @@ pub fn speed_error(path: &Path, series: &[(String, Vec<(f64, f64)>)]) -> Result<
         .map(|(i, (l, p))| Series {
             label: l.clone(),
             points: p.clone(),
-            style: Style::Points,
+            style: Style::LinePoints,
             color: i,
         })
         .collect();

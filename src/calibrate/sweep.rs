@@ -236,17 +236,26 @@ impl Predictions {
         Predictions::from_table(&Table::read(path)?)
     }
 
-    /// The predicted ratio at (ξ, β, α), matched to 1e-9.
+    /// The predicted ratio at (ξ, β, α): the row matching to 1e-9, else linear
+    /// interpolation in ξ between the neighbouring rows of the same (β, α); `None` outside.
     pub fn get(&self, xi: f64, beta: f64, alpha: f64, r: Ratio) -> Option<f64> {
         let k = Ratio::ALL.iter().position(|&q| q == r)?;
-        self.rows
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        // rows at this (β, α) holding the ratio, by ξ
+        let mut pts: Vec<(f64, f64)> = self
+            .rows
             .iter()
-            .find(|(p, _)| {
-                (p[0] - xi).abs() < 1e-9
-                    && (p[1] - beta).abs() < 1e-9
-                    && (p[2] - alpha).abs() < 1e-9
-            })
-            .and_then(|(_, v)| v[k])
+            .filter(|(p, _)| near(p[1], beta) && near(p[2], alpha))
+            .filter_map(|(p, v)| v[k].map(|v| (p[0], v)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some(&(_, v)) = pts.iter().find(|p| near(p.0, xi)) {
+            return Some(v);
+        }
+        // linear interpolation in ξ between the bracketing rows (no extrapolation)
+        let j = pts.iter().position(|p| p.0 > xi)?;
+        let (lo, hi) = (pts.get(j.checked_sub(1)?)?, pts[j]);
+        Some(lo.1 + (hi.1 - lo.1) * (xi - lo.0) / (hi.0 - lo.0))
     }
 }
 
