@@ -3,7 +3,7 @@
 
 use haff::calibrate::analysis::{AnalysisOptions, analyse_run, curve};
 use haff::calibrate::fit::{CoolingCurve, fit_d_rs, measured_gamma};
-use haff::calibrate::homogeneous::{EndSource, HomogeneousOptions, homogeneous_end};
+use haff::calibrate::homogeneous::{EndSource, HomogeneousOptions, Verdict, homogeneous_end};
 use haff::calibrate::plateau::{Plateau, PlateauOptions, detect};
 use haff::calibrate::runner::{MeanFieldRunner, SceneSpec};
 use haff::calibrate::stats::{mean, std_dev};
@@ -37,7 +37,7 @@ fn curves_for(
         .map(|&b| {
             let s = scene(xi, b, seed);
             let ts = runner.timeseries(&s).unwrap();
-            let a = analyse_run(&s, &ts, None, o);
+            let a = analyse_run(&s, &ts, Verdict::Unknown, o);
             curve(&s, &ts, &a, o.chi)
         })
         .collect()
@@ -140,7 +140,7 @@ fn measured_gamma_of_an_exact_haff_run() {
     let s = scene(2.0, 0.5, 1);
     let ts = runner.timeseries(&s).unwrap();
     let o = AnalysisOptions::default();
-    let a = analyse_run(&s, &ts, None, &o);
+    let a = analyse_run(&s, &ts, Verdict::Unknown, &o);
     let rod = Rod::new(2.0).unwrap();
     let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
     let g = haff::calibrate::fit::gamma_o(0.5, d_rr, runner.true_d_rs(2.0).unwrap());
@@ -228,7 +228,7 @@ fn no_plateau_where_the_ratio_drifts() {
 
 /// The end of the homogeneous state: with clustering imitated beyond τ = 3 (cooling
 /// slope halved) the detection ends the window within one chunk of τ = 3 (chunks are
-/// 0.75 wide in τ here), and the producer's flag or `homogeneous_until` take precedence.
+/// 0.75 wide in τ here), and the producer's flag or `run.json` verdict take precedence.
 #[test]
 fn homogeneous_end_is_detected_and_flags_win() {
     let runner = MeanFieldRunner {
@@ -239,17 +239,23 @@ fn homogeneous_end_is_detected_and_flags_win() {
     let s = scene(2.0, 0.5, 3);
     let mut ts = runner.timeseries(&s).unwrap();
     let o = HomogeneousOptions::default();
-    let end = homogeneous_end(&ts, None, &o);
+    let end = homogeneous_end(&ts, Verdict::Unknown, &o);
     assert_eq!(end.source, EndSource::Detected);
     let tau_end = ts.tau[end.rows - 1];
     assert!(
         (2.2..=3.8).contains(&tau_end),
         "detected end at tau = {tau_end}"
     );
-    let from_json = homogeneous_end(&ts, Some(ts.time[50]), &o);
+    let from_json = homogeneous_end(&ts, Verdict::LeftAt(ts.time[50]), &o);
     assert_eq!((from_json.rows, from_json.source), (51, EndSource::RunJson));
     let flags: Vec<bool> = (0..ts.len()).map(|i| i < 100).collect();
     ts.homogeneous = Some(flags);
-    let flagged = homogeneous_end(&ts, Some(ts.time[50]), &o);
+    let flagged = homogeneous_end(&ts, Verdict::LeftAt(ts.time[50]), &o);
     assert_eq!((flagged.rows, flagged.source), (100, EndSource::Flag));
+    ts.homogeneous = None;
+    let trusted = homogeneous_end(&ts, Verdict::Throughout, &o);
+    assert_eq!(
+        (trusted.rows, trusted.source),
+        (ts.len(), EndSource::WholeRun)
+    );
 }

@@ -6,7 +6,7 @@
 //! the end of the homogeneous state.
 
 use super::fit::{CoolingCurve, measured_gamma};
-use super::homogeneous::{HomogeneousEnd, HomogeneousOptions, homogeneous_end};
+use super::homogeneous::{HomogeneousEnd, HomogeneousOptions, Verdict, homogeneous_end};
 use super::plateau::{self, Plateau, PlateauOptions};
 use super::runner::SceneSpec;
 use super::timeseries::{Ratio, Timeseries};
@@ -49,14 +49,14 @@ pub struct RunAnalysis {
     pub gamma_measured: Option<(f64, f64)>,
 }
 
-/// Analyse one run; `until` is `homogeneous_until` from its `run.json`, if any.
+/// Analyse one run; `verdict` is what its `run.json` says about homogeneity.
 pub fn analyse_run(
     scene: &SceneSpec,
     ts: &Timeseries,
-    until: Option<f64>,
+    verdict: Verdict,
     o: &AnalysisOptions,
 ) -> RunAnalysis {
-    let end = homogeneous_end(ts, until, &o.homogeneous);
+    let end = homogeneous_end(ts, verdict, &o.homogeneous);
     let plateaus: Vec<Option<Plateau>> = Ratio::ALL
         .iter()
         .map(|&r| {

@@ -9,7 +9,7 @@
 //!    (THEORY.md §5), i.e. `−d ln T/dt ∝ T^{1/2}`. The history is cut into `C` chunks of
 //!    equal rise of `y` (equal steps of Haff's τ), each chunk's slope `s_c` is fitted, the
 //!    reference `s_ref` is the median of the first half of the chunks, and the state ends at
-//!    the first chunk after the first from which `|s_c/s_ref − 1|` exceeds `departure` in two consecutive
+//!    the first chunk after the first from which `s_c < (1 − departure) s_ref` in two consecutive
 //!    chunks (clusters and vortices slow the cooling, so `s_c` falls).
 
 use super::stats::fit_line;
@@ -54,15 +54,26 @@ pub enum EndSource {
     RunJson,
     /// Detected from the departure of `T^{−1/2}` from a straight line.
     Detected,
-    /// Not reached: the whole run is homogeneous.
+    /// Not reached: the whole run is homogeneous (by the producer's verdict or the detection).
     WholeRun,
 }
 
-/// The end of the homogeneous state of `ts`; `until` is a `homogeneous_until` time from
-/// `run.json`, when there is one.
+/// What the producer of a run (its `run.json`) says about homogeneity.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Verdict {
+    /// Nothing: detect the end from `T(t)`.
+    Unknown,
+    /// The gas stayed homogeneous throughout (the DEM's `"left": null`).
+    Throughout,
+    /// The gas left the homogeneous state at this time (`d √(m/T(0))`).
+    LeftAt(f64),
+}
+
+/// The end of the homogeneous state of `ts`: the per-row flag if the history has one, else
+/// the producer's verdict from `run.json`, else detection from `T(t)`.
 pub fn homogeneous_end(
     ts: &Timeseries,
-    until: Option<f64>,
+    verdict: Verdict,
     o: &HomogeneousOptions,
 ) -> HomogeneousEnd {
     let n = ts.len();
@@ -82,7 +93,10 @@ pub fn homogeneous_end(
             },
         );
     }
-    if let Some(u) = until {
+    if verdict == Verdict::Throughout {
+        return at(n, EndSource::WholeRun);
+    }
+    if let Verdict::LeftAt(u) = verdict {
         let rows = ts.time.iter().position(|&t| t > u).unwrap_or(n);
         return at(
             rows.max(1),
@@ -139,7 +153,7 @@ fn detect(ts: &Timeseries, o: &HomogeneousOptions) -> Option<usize> {
     let mut early: Vec<f64> = slopes[..half].iter().map(|s| s.1).collect();
     early.sort_by(f64::total_cmp);
     let s_ref = early[early.len() / 2];
-    let off = |s: f64| (s / s_ref - 1.0).abs() > o.departure;
+    let off = |s: f64| s < (1.0 - o.departure) * s_ref; // clusters slow the cooling
     (1..slopes.len())
         .find(|&c| off(slopes[c].1) && slopes.get(c + 1).is_none_or(|s| off(s.1)))
         .map(|c| slopes[c].0.max(1))

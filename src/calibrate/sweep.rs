@@ -11,6 +11,7 @@
 
 use super::analysis::{AnalysisOptions, RunAnalysis, analyse_run, curve};
 use super::fit::{DrsFit, chi_carnahan_starling, fit_d_rs, gamma_o};
+use super::homogeneous::Verdict;
 use super::plateau::combine_seeds;
 use super::runner::{SceneRunner, SceneSpec, damping_name};
 use super::stats::{mean, std_dev};
@@ -268,15 +269,27 @@ pub struct LoadedRun {
     pub analysis: RunAnalysis,
 }
 
-/// The time the gas left the homogeneous state, from a run's `run.json`: the DEM's
-/// `homogeneity.left.left_homogeneous_state_at_time` (issue 3), or a top-level
-/// `homogeneous_until`; `None` when the gas stayed homogeneous or the key is absent.
-fn homogeneous_until(dir: &Path) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join("run.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v.get("homogeneous_until")
-        .or_else(|| v.pointer("/homogeneity/left/left_homogeneous_state_at_time"))
-        .and_then(|x| x.as_f64())
+/// What a run's `run.json` says about homogeneity: the DEM's `homogeneity.left` (issue 3:
+/// `null` when the gas stayed homogeneous, else `left_homogeneous_state_at_time`), or a
+/// top-level `homogeneous_until` time; [`Verdict::Unknown`] without either.
+pub fn verdict(dir: &Path) -> Verdict {
+    let Some(v) = std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return Verdict::Unknown;
+    };
+    if let Some(t) = v.get("homogeneous_until").and_then(|x| x.as_f64()) {
+        return Verdict::LeftAt(t);
+    }
+    match v.pointer("/homogeneity/left") {
+        Some(serde_json::Value::Null) => Verdict::Throughout,
+        Some(l) => l
+            .get("left_homogeneous_state_at_time")
+            .and_then(|x| x.as_f64())
+            .map_or(Verdict::Unknown, Verdict::LeftAt),
+        None => Verdict::Unknown,
+    }
 }
 
 /// Read and analyse every run of `scenes` (in parallel; the result keeps their order).
@@ -301,7 +314,7 @@ pub fn load_runs(
         .map(|s| {
             let dir = runs.join(s.dir_name());
             let ts = Timeseries::read(&dir.join("timeseries.csv"))?;
-            let analysis = analyse_run(s, &ts, homogeneous_until(&dir), o);
+            let analysis = analyse_run(s, &ts, verdict(&dir), o);
             Ok(LoadedRun { ts, analysis })
         })
         .collect()
@@ -358,6 +371,9 @@ pub struct PlateauRow {
     pub predicted: Vec<Option<f64>>,
     /// Earliest end of the homogeneous state over the seeds (`d √(m/T(0))`).
     pub homogeneous_end: f64,
+    /// How the ends were found, over the seeds (`flag`, `run-json`, `detected`,
+    /// `whole-run`, joined by `+` when they differ).
+    pub homogeneous_source: String,
     /// Measured `Γ̃` over seeds (units `d²`), with its error.
     pub gamma_measured: Option<(f64, f64)>,
     /// `Γ̃` of Eq. (12) at the measured plateau ratios (units `d²`).
@@ -480,6 +496,19 @@ pub fn calibrate(
                     .iter()
                     .map(|r| r.analysis.end.time)
                     .fold(f64::INFINITY, f64::min);
+                let mut sources: Vec<String> = runs
+                    .iter()
+                    .map(|r| {
+                        serde_json::to_value(r.analysis.end.source)
+                            .ok()
+                            .and_then(|v| v.as_str().map(String::from))
+                            .unwrap_or_default()
+                    })
+                    .collect();
+                sources.dedup();
+                sources.sort();
+                sources.dedup();
+                let homogeneous_source = sources.join("+");
                 plateaus.push(PlateauRow {
                     xi,
                     beta,
@@ -488,6 +517,7 @@ pub fn calibrate(
                     ratios,
                     predicted,
                     homogeneous_end,
+                    homogeneous_source,
                     gamma_measured,
                     gamma_eq12,
                     gamma_o_exact: gamma_o(beta, d_rr, d_rs_exact),
@@ -603,6 +633,7 @@ pub fn plateau_table(c: &Calibration) -> Table {
     cols.extend(
         [
             "homogeneous_end [d sqrt(m/T0)]",
+            "homogeneous_end_source",
             "gamma_measured [d^2]",
             "gamma_measured_err [d^2]",
             "gamma_eq12_at_plateau [d^2]",
@@ -639,6 +670,7 @@ pub fn plateau_table(c: &Calibration) -> Table {
         let gm = p.gamma_measured;
         row.extend([
             num(p.homogeneous_end),
+            p.homogeneous_source.clone(),
             cell(gm.map(|g| g.0)),
             cell(gm.map(|g| g.1)),
             cell(p.gamma_eq12),
