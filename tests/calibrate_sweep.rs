@@ -393,3 +393,83 @@ fn cli_shard_merge_and_bad_input() {
             == 4
     );
 }
+
+/// The DEM's `run.json` verdict on homogeneity is read as issue 3 writes it.
+#[test]
+fn run_json_homogeneity_verdict() {
+    use haff::calibrate::homogeneous::Verdict;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert_eq!(sweep::verdict(d), Verdict::Unknown, "no run.json");
+    std::fs::write(
+        d.join("run.json"),
+        r#"{"homogeneity": {"indicators": "…", "left": null}}"#,
+    )
+    .unwrap();
+    assert_eq!(sweep::verdict(d), Verdict::Throughout);
+    std::fs::write(
+        d.join("run.json"),
+        r#"{"homogeneity": {"left": {"left_homogeneous_state_at_time": 412.5, "indicators": {}}}}"#,
+    )
+    .unwrap();
+    assert_eq!(sweep::verdict(d), Verdict::LeftAt(412.5));
+    std::fs::write(d.join("run.json"), r#"{"runner": "mean-field"}"#).unwrap();
+    assert_eq!(sweep::verdict(d), Verdict::Unknown);
+}
+
+/// The process runner end to end against a stand-in `haff dem` (a shell script that
+/// writes a mean-field history where `--out` points): a finished run is accepted, a
+/// failing one reports the DEM's last stderr line, and a run.json whose status is not
+/// `finished…` is refused; `--resume` is passed once a checkpoint exists.
+#[cfg(unix)]
+#[test]
+fn process_runner_against_a_stand_in_dem() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = small_grid().scenes()[1];
+    let ts = MeanFieldRunner::default().timeseries(&scene).unwrap();
+    std::fs::write(d.join("ts.csv"), ts.to_table().to_csv()).unwrap();
+    let script = |name: &str, body: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, format!("#!/bin/sh\nwhile [ $# -gt 0 ]; do case \"$1\" in --out) out=\"$2\"; shift;; --resume) echo resumed > \"$out/resumed\";; esac; shift; done\n{body}\n")).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+        ProcessRunner {
+            exe: p,
+            extra_args: vec![],
+        }
+    };
+    let ok = script(
+        "ok.sh",
+        &format!(
+            "cp {} \"$out/timeseries.csv\"; echo '{{\"status\": \"finished: reached until_temperature\"}}' > \"$out/run.json\"",
+            d.join("ts.csv").display()
+        ),
+    );
+    let runs = d.join("runs");
+    let rep = sweep::run_scenes(&[scene], &ok, &runs, &mut |_, _, _, _| {}).unwrap();
+    assert_eq!(rep.ran, 1);
+    assert!(sweep::is_done(&scene, &runs));
+    assert!(!runs.join(scene.dir_name()).join("resumed").exists());
+
+    let fail = script(
+        "fail.sh",
+        "echo 'progress…' >&2; echo 'error: invalid value 9 for --eta' >&2; exit 2",
+    );
+    let e = fail.run(&scene, d).unwrap_err().to_string();
+    assert!(e.contains("invalid value 9 for --eta"), "{e}");
+
+    let running = script(
+        "running.sh",
+        "echo '{\"status\": \"running\"}' > \"$out/run.json\"",
+    );
+    let sub = d.join("partial");
+    std::fs::create_dir_all(&sub).unwrap();
+    std::fs::write(sub.join("checkpoint.json"), "{}").unwrap();
+    let e = running.run(&scene, &sub).unwrap_err().to_string();
+    assert!(e.contains("status 'running'"), "{e}");
+    assert!(
+        sub.join("resumed").exists(),
+        "--resume passed when a checkpoint exists"
+    );
+}
