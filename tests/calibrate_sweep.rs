@@ -133,6 +133,7 @@ fn quick_sweep_writes_tables_and_figures() {
         "gamma_measured",
         "gamma_eq12_at_plateau",
         "homogeneous_end",
+        "homogeneous_end_source",
     ] {
         assert!(pl.column(c).is_some(), "plateaus.csv lacks {c}");
     }
