@@ -474,3 +474,27 @@ fn process_runner_against_a_stand_in_dem() {
         "--resume passed when a checkpoint exists"
     );
 }
+
+/// Same runs, same tables, whatever the thread count: the analysis runs in parallel over
+/// runs but keeps the grid's order, and the mean-field noise has one stream per scene.
+#[test]
+fn tables_do_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = small_grid();
+    let runner = MeanFieldRunner::default();
+    let tables = |threads: usize, name: &str| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            sweep_to(
+                &grid,
+                &runner,
+                &dir.path().join(name).join("runs"),
+                &dir.path().join(name).join("tables"),
+            )
+        })
+    };
+    assert_eq!(tables(1, "one"), tables(3, "three"));
+}
