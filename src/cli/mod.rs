@@ -2,11 +2,13 @@
 //! and a `run` function; physics modules never print, this layer does.
 
 pub mod accuracy;
+pub mod calibrate;
 pub mod dem;
 pub mod evolve;
 pub mod format;
 pub mod gamma;
 pub mod hcs;
+pub mod plot;
 pub mod tables;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +37,10 @@ pub enum Command {
     Evolve(evolve::EvolveArgs),
     /// Simulate a freely cooling sphere–rod gas (DEM) and write its cooling history.
     Dem(dem::DemArgs),
+    /// Run the DEM calibration sweep: plateaus, the D_RS fit, tables and figures.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Draw one figure (SVG) from the tables and runs.
+    Plot(plot::PlotArgs),
 }
 
 /// Parse the process arguments. Every subcommand accepts negative numbers as values (so
@@ -54,6 +60,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Hcs(a) => hcs::run(a),
         Command::Evolve(a) => evolve::run(a),
         Command::Dem(a) => dem::run_dem(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
 
