@@ -29,6 +29,32 @@ pub fn num(x: f64) -> String {
     cell(Some(x))
 }
 
+/// A measured value as a cell, rounded to the decimal place of its error's second
+/// significant digit (so every printed digit is meaningful); empty when `None`.
+pub fn measured(x: Option<f64>, err: Option<f64>) -> String {
+    match (x, err) {
+        (Some(v), Some(e)) if v.is_finite() && e.is_finite() && e > 0.0 => {
+            let decimals = (1 - e.log10().floor() as i32).max(0) as usize;
+            format!("{v:.decimals$}")
+        }
+        _ => cell(x),
+    }
+}
+
+/// An error as a cell: two significant digits; empty when `None`.
+pub fn error(e: Option<f64>) -> String {
+    match e {
+        Some(v) if v.is_finite() => format!("{v:.1e}"),
+        _ => String::new(),
+    }
+}
+
+/// A value computed by the calculator's quadrature (relative error ≤ 1e-12): 12
+/// significant digits.
+pub fn theory(x: f64) -> String {
+    if x.is_finite() { format!("{x:.11e}") } else { String::new() }
+}
+
 impl Table {
     /// An empty table with the given columns.
     pub fn new<S: Into<String>>(columns: impl IntoIterator<Item = S>) -> Self {

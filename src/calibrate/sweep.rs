@@ -19,7 +19,7 @@ use super::timeseries::{Ratio, Timeseries};
 use crate::dem::state::Damping;
 use crate::error::HaffError;
 use crate::geometry::Rod;
-use crate::table::{Table, cell, num};
+use crate::table::{Table, cell, error, measured, num, theory};
 use crate::theory::{Method, Temperatures, cooling, reference};
 use anyhow::Context;
 use rayon::prelude::*;
@@ -594,18 +594,18 @@ pub fn fit_table(c: &Calibration) -> Table {
             f.beta.map_or("all".into(), num),
             f.seeds.to_string(),
             f.fit.map_or(String::new(), |x| x.points.to_string()),
-            cell(d),
-            cell(f.error()),
-            cell(f.fit.map(|x| x.curvature_error)),
-            cell(f.seed_error),
-            num(f.d_rs_exact),
-            num(f.d_rr),
-            cell(d.map(|d| d / f.d_rs_exact)),
-            cell(d.map(|d| d / a_ss)),
-            num(f.d_rs_exact / a_ss),
-            num(f.d_rr / a_ss),
-            num(chi),
-            cell(f.fit.map(|x| x.residual_rms)),
+            measured(d, f.error()),
+            error(f.error()),
+            error(f.fit.map(|x| x.curvature_error)),
+            error(f.seed_error),
+            theory(f.d_rs_exact),
+            theory(f.d_rr),
+            measured(d.map(|d| d / f.d_rs_exact), f.error().map(|e| e / f.d_rs_exact)),
+            measured(d.map(|d| d / a_ss), f.error().map(|e| e / a_ss)),
+            theory(f.d_rs_exact / a_ss),
+            theory(f.d_rr / a_ss),
+            theory(chi),
+            error(f.fit.map(|x| x.residual_rms)),
         ]);
     }
     t
@@ -659,8 +659,8 @@ pub fn plateau_table(c: &Calibration) -> Table {
             };
             let eq = r.defined(p.beta).then(|| r.equipartition(p.beta));
             row.extend([
-                cell(v),
-                cell(e),
+                measured(v, e),
+                error(e),
                 st.to_string(),
                 cell(start),
                 cell(eq),
@@ -671,11 +671,11 @@ pub fn plateau_table(c: &Calibration) -> Table {
         row.extend([
             num(p.homogeneous_end),
             p.homogeneous_source.clone(),
-            cell(gm.map(|g| g.0)),
-            cell(gm.map(|g| g.1)),
-            cell(p.gamma_eq12),
-            num(p.gamma_o_exact),
-            cell(gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e)),
+            measured(gm.map(|g| g.0), gm.map(|g| g.1)),
+            error(gm.map(|g| g.1)),
+            p.gamma_eq12.map_or(String::new(), theory),
+            theory(p.gamma_o_exact),
+            measured(gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e), gm.zip(p.gamma_eq12).map(|(g, e)| g.1 / e)),
         ]);
         t.rows.push(row);
     }
