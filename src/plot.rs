@@ -11,6 +11,12 @@ use crate::error::{HaffError, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
+/// A labelled curve: `(legend entry, [(x, y)])`.
+pub type Curve = (String, Vec<(f64, f64)>);
+
+/// A labelled set of points with errors: `(legend entry, [(x, y, error of y)])`.
+pub type ErrorCurve = (String, Vec<(f64, f64, f64)>);
+
 /// How a series is drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Style {
@@ -247,7 +253,7 @@ pub fn write(fig: &Figure, path: &Path) -> Result<()> {
 
 /// Fig. 6: the Haff collapse. `curves` are `(label, [(τ, T/T(0))])`, one per scene; the
 /// reference `(1 + τ)^{−2}` (Eq. 4) is added over the range of τ. Log–log.
-pub fn collapse(path: &Path, curves: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
+pub fn collapse(path: &Path, curves: &[Curve]) -> Result<()> {
     let mut series: Vec<Series> = curves
         .iter()
         .enumerate()
@@ -300,9 +306,9 @@ pub fn ratios(
     path: &Path,
     title: &str,
     ratio_label: &str,
-    runs: &[(String, Vec<(f64, f64)>)],
+    runs: &[Curve],
     levels: &[(String, f64)],
-    theory: &[(String, Vec<(f64, f64)>)],
+    theory: &[Curve],
 ) -> Result<()> {
     let mut series: Vec<Series> = runs
         .iter()
@@ -355,11 +361,7 @@ pub fn ratios(
 /// Fig. 7: `D_RS` and `D_RR` against ξ in units of `⟨1⟩_SS = 4π d²`. `theory` holds
 /// `(ξ, D_RR/⟨1⟩_SS, D_RS/⟨1⟩_SS)` of the calculator; `fits` one series per α of
 /// `(ξ, D_RS/⟨1⟩_SS, error)` from the DEM.
-pub fn d_coefficients(
-    path: &Path,
-    theory: &[(f64, f64, f64)],
-    fits: &[(String, Vec<(f64, f64, f64)>)],
-) -> Result<()> {
+pub fn d_coefficients(path: &Path, theory: &[(f64, f64, f64)], fits: &[ErrorCurve]) -> Result<()> {
     let mut series = vec![
         Series {
             label: "D_RR (mean field, exact)".into(),
@@ -397,7 +399,7 @@ pub fn d_coefficients(
 
 /// The calculator's speed against its achieved error, one series per (target,
 /// evaluator): `(label, [(achieved relative error, seconds)])`. Log–log.
-pub fn speed_error(path: &Path, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
+pub fn speed_error(path: &Path, series: &[Curve]) -> Result<()> {
     let series = series
         .iter()
         .enumerate()

@@ -7,7 +7,7 @@ use super::runner::SceneSpec;
 use super::sweep::{Calibration, DONE_MARKER, LoadedRun, Predictions, fit_table};
 use super::timeseries::{Ratio, Timeseries};
 use crate::geometry::Rod;
-use crate::plot;
+use crate::plot::{self, Curve, ErrorCurve};
 use crate::table::Table;
 use crate::theory::{Method, brackets, cooling, reference};
 use anyhow::Context;
@@ -160,7 +160,7 @@ pub fn ratio_figures(
             if sel.is_empty() {
                 continue;
             }
-            let curves: Vec<(String, Vec<(f64, f64)>)> = sel
+            let curves: Vec<Curve> = sel
                 .iter()
                 .map(|(s, ts)| {
                     (
@@ -194,7 +194,7 @@ pub fn ratio_figures(
                     }
                 }
             }
-            let th: Vec<(String, Vec<(f64, f64)>)> = theory
+            let th: Vec<Curve> = theory
                 .iter()
                 .map(|(l, ts)| {
                     (
@@ -249,7 +249,7 @@ pub fn d_coefficients(path: &Path, fits: &[FitPoint]) -> anyhow::Result<usize> {
     let mut alphas: Vec<f64> = fits.iter().map(|f| f.alpha).collect();
     alphas.sort_by(f64::total_cmp);
     alphas.dedup();
-    let series: Vec<(String, Vec<(f64, f64, f64)>)> = alphas
+    let series: Vec<ErrorCurve> = alphas
         .iter()
         .map(|&a| {
             (
@@ -280,7 +280,7 @@ pub fn speed_error(path: &Path, t: &Table) -> anyhow::Result<usize> {
     let sec = t
         .numbers("seconds")
         .context("speed_vs_error table has no column 'seconds'")?;
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut series: Vec<Curve> = Vec::new();
     for (i, row) in t.rows.iter().enumerate() {
         let key = format!("{} / {}", row[tg], row[ev]);
         let Some(p) = err[i].zip(sec[i]) else {

@@ -119,7 +119,7 @@ fn detect(ts: &Timeseries, o: &HomogeneousOptions) -> Option<usize> {
     let t0 = ts.t[0];
     let y: Vec<f64> = ts.t.iter().map(|t| (t / t0).powf(-0.5)).collect();
     let (y0, y1) = (y[0], y[n - 1]);
-    if !(y1 > y0) || o.chunks < 4 {
+    if y1.is_nan() || y0.is_nan() || y1 <= y0 || o.chunks < 4 {
         return None;
     }
     // chunk boundaries where the running maximum of y first passes equally spaced
