@@ -12,9 +12,10 @@ use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Unsorted on purpose: directory names ("xi2.5_…" < "xi2_…") and numbers order differently.
 fn small_grid() -> Grid {
     Grid {
-        xi: vec![1.5, 3.0],
+        xi: vec![3.0, 2.0, 2.5],
         beta: vec![0.25, 0.75, 1.0],
         alpha: vec![0.9],
         seeds: 3,
@@ -58,7 +59,8 @@ fn svg_texts(path: &Path) -> Vec<String> {
 /// The quick sweep: both tables with their `#` headers and expected columns, the fitted
 /// D_RS per ξ within 4 reported errors of the synthetic truth, empty (not 0) where β = 1
 /// leaves it unconstrained, the θ/T_R plateau within 4 errors of the synthetic plateau,
-/// T_R/T_S "n/a" without spheres, and each SVG parsing with one legend entry per series.
+/// T_R/T_S "n/a" without spheres, each SVG parsing with one legend entry per series, and
+/// each figure regenerating byte for byte from the written tables and runs.
 #[test]
 fn quick_sweep_writes_tables_and_figures() {
     let dir = tempfile::tempdir().unwrap();
@@ -154,6 +156,29 @@ fn quick_sweep_writes_tables_and_figures() {
     }
 
     let figs = out.join("figures");
+    // each figure regenerates byte for byte from the written table and the runs alone
+    let scanned = figures::scan_runs(&runs, None, None).unwrap();
+    let fits = figures::fit_points(&Table::read(&out.join("d_rs_fit.csv")).unwrap()).unwrap();
+    let again = dir.path().join("again");
+    figures::collapse(&again.join("fig6.svg"), &scanned, &fits, 1).unwrap();
+    figures::d_coefficients(&again.join("fig7.svg"), &fits).unwrap();
+    let ratio_files = figures::ratio_figures(&again, &scanned, None, &[], 1).unwrap();
+    assert_eq!(
+        std::fs::read(again.join("fig6.svg")).unwrap(),
+        std::fs::read(figs.join("fig6_collapse.svg")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read(again.join("fig7.svg")).unwrap(),
+        std::fs::read(figs.join("fig7_d_coefficients.svg")).unwrap()
+    );
+    for f in ratio_files {
+        assert_eq!(
+            std::fs::read(&f).unwrap(),
+            std::fs::read(figs.join(f.file_name().unwrap())).unwrap(),
+            "{}",
+            f.display()
+        );
+    }
     let collapse = svg_texts(&figs.join("fig6_collapse.svg"));
     let scenes = grid.xi.len() * grid.beta.len() * grid.alpha.len();
     assert_eq!(
@@ -292,7 +317,7 @@ fn process_runner_builds_the_dem_command_line() {
     let a = r.args(&s, Path::new("runs/x"), true).join(" ");
     assert_eq!(
         a,
-        "dem --n 512 --beta 0.25 --xi 1.5 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --resume --backend cpu"
+        "dem --n 512 --beta 0.25 --xi 3 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --resume --backend cpu"
     );
 }
 

@@ -70,7 +70,8 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
     Ok(v)
 }
 
-/// Every finished run under `runs` (marker `calibrate.done`), sorted by directory name,
+/// Every finished run under `runs` (marker `calibrate.done`), in the order of
+/// [`super::sweep::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
 /// optionally only those with `n` particles and the given damping.
 pub fn scan_runs(
     runs: &Path,
@@ -92,11 +93,36 @@ pub fn scan_runs(
         }
         v.push((spec, Timeseries::read(&d.join("timeseries.csv"))?));
     }
+    sort_runs(&mut v);
     Ok(v)
 }
 
 fn label(s: &SceneSpec) -> String {
     format!("ξ={} β={} α={}", s.xi, s.beta, s.alpha)
+}
+
+/// Order runs as [`super::sweep::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
+/// then N, η, end temperature (numerically, unlike directory names).
+pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
+    let key = |s: &SceneSpec| {
+        [
+            s.alpha,
+            s.xi,
+            s.beta,
+            s.seed as f64,
+            s.n as f64,
+            s.eta,
+            s.until_temperature,
+        ]
+    };
+    v.sort_by(|a, b| {
+        key(&a.0)
+            .iter()
+            .zip(key(&b.0))
+            .map(|(x, y)| x.total_cmp(&y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
 }
 
 /// Fig. 6 from runs (seed `seed` of each scene) and fits: `T/T(0)` against
@@ -308,10 +334,11 @@ pub fn write_all(
     theory: &[(String, Timeseries)],
 ) -> anyhow::Result<Vec<PathBuf>> {
     let fits = fit_points(&Table::parse(&fit_table(cal).to_csv())?)?;
-    let runs: Vec<(SceneSpec, Timeseries)> = loaded
+    let mut runs: Vec<(SceneSpec, Timeseries)> = loaded
         .iter()
         .map(|r| (r.analysis.scene, r.ts.clone()))
         .collect();
+    sort_runs(&mut runs);
     let mut out = Vec::new();
     let p = dir.join("fig6_collapse.svg");
     collapse(&p, &runs, &fits, 1)?;

@@ -104,6 +104,15 @@ impl Grid {
         v
     }
 
+    /// The grid with each list sorted ascending and duplicates removed.
+    pub fn normalized(mut self) -> Self {
+        for v in [&mut self.xi, &mut self.beta, &mut self.alpha] {
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+        }
+        self
+    }
+
     /// One line for table headers.
     pub fn describe(&self) -> String {
         format!(

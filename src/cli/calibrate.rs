@@ -148,7 +148,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         DampingChoice::ReducedMass => Damping::ReducedMass,
     };
     sweep::check_grid(&g)?;
-    Ok(g)
+    Ok(g.normalized())
 }
 
 /// Run `haff calibrate`.
