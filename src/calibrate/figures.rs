@@ -7,7 +7,7 @@ use super::runner::SceneSpec;
 use super::sweep::{Calibration, DONE_MARKER, LoadedRun, Predictions, fit_table};
 use super::timeseries::{Ratio, Timeseries};
 use crate::geometry::Rod;
-use crate::plot;
+use crate::plot::{self, Curve, ErrorCurve};
 use crate::table::Table;
 use crate::theory::{Method, brackets, cooling, reference};
 use anyhow::Context;
@@ -70,7 +70,8 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
     Ok(v)
 }
 
-/// Every finished run under `runs` (marker `calibrate.done`), sorted by directory name,
+/// Every finished run under `runs` (marker `calibrate.done`), in the order of
+/// [`super::sweep::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
 /// optionally only those with `n` particles and the given damping.
 pub fn scan_runs(
     runs: &Path,
@@ -92,11 +93,36 @@ pub fn scan_runs(
         }
         v.push((spec, Timeseries::read(&d.join("timeseries.csv"))?));
     }
+    sort_runs(&mut v);
     Ok(v)
 }
 
 fn label(s: &SceneSpec) -> String {
     format!("ξ={} β={} α={}", s.xi, s.beta, s.alpha)
+}
+
+/// Order runs as [`super::sweep::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
+/// then N, η, end temperature (numerically, unlike directory names).
+pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
+    let key = |s: &SceneSpec| {
+        [
+            s.alpha,
+            s.xi,
+            s.beta,
+            s.seed as f64,
+            s.n as f64,
+            s.eta,
+            s.until_temperature,
+        ]
+    };
+    v.sort_by(|a, b| {
+        key(&a.0)
+            .iter()
+            .zip(key(&b.0))
+            .map(|(x, y)| x.total_cmp(&y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
 }
 
 /// Fig. 6 from runs (seed `seed` of each scene) and fits: `T/T(0)` against
@@ -160,7 +186,7 @@ pub fn ratio_figures(
             if sel.is_empty() {
                 continue;
             }
-            let curves: Vec<(String, Vec<(f64, f64)>)> = sel
+            let curves: Vec<Curve> = sel
                 .iter()
                 .map(|(s, ts)| {
                     (
@@ -194,7 +220,7 @@ pub fn ratio_figures(
                     }
                 }
             }
-            let th: Vec<(String, Vec<(f64, f64)>)> = theory
+            let th: Vec<Curve> = theory
                 .iter()
                 .map(|(l, ts)| {
                     (
@@ -249,7 +275,7 @@ pub fn d_coefficients(path: &Path, fits: &[FitPoint]) -> anyhow::Result<usize> {
     let mut alphas: Vec<f64> = fits.iter().map(|f| f.alpha).collect();
     alphas.sort_by(f64::total_cmp);
     alphas.dedup();
-    let series: Vec<(String, Vec<(f64, f64, f64)>)> = alphas
+    let series: Vec<ErrorCurve> = alphas
         .iter()
         .map(|&a| {
             (
@@ -280,7 +306,7 @@ pub fn speed_error(path: &Path, t: &Table) -> anyhow::Result<usize> {
     let sec = t
         .numbers("seconds")
         .context("speed_vs_error table has no column 'seconds'")?;
-    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut series: Vec<Curve> = Vec::new();
     for (i, row) in t.rows.iter().enumerate() {
         let key = format!("{} / {}", row[tg], row[ev]);
         let Some(p) = err[i].zip(sec[i]) else {
@@ -308,10 +334,11 @@ pub fn write_all(
     theory: &[(String, Timeseries)],
 ) -> anyhow::Result<Vec<PathBuf>> {
     let fits = fit_points(&Table::parse(&fit_table(cal).to_csv())?)?;
-    let runs: Vec<(SceneSpec, Timeseries)> = loaded
+    let mut runs: Vec<(SceneSpec, Timeseries)> = loaded
         .iter()
         .map(|r| (r.analysis.scene, r.ts.clone()))
         .collect();
+    sort_runs(&mut runs);
     let mut out = Vec::new();
     let p = dir.join("fig6_collapse.svg");
     collapse(&p, &runs, &fits, 1)?;
