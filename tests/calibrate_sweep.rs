@@ -317,7 +317,7 @@ fn process_runner_builds_the_dem_command_line() {
     let a = r.args(&s, Path::new("runs/x"), true).join(" ");
     assert_eq!(
         a,
-        "dem --n 512 --beta 0.25 --xi 3 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --resume --backend cpu"
+        "dem --n 512 --beta 0.25 --xi 3 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --outputs 50 --resume --backend cpu"
     );
 }
 

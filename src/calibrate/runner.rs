@@ -64,6 +64,10 @@ pub fn damping_name(d: Damping) -> &'static str {
     }
 }
 
+/// Log-spaced DEM outputs per decade of time asked for by [`ProcessRunner`] (the committed
+/// tables were made with this density).
+pub const OUTPUTS_PER_DECADE: u32 = 50;
+
 /// Produces the cooling history of a scene in a directory.
 pub trait SceneRunner: Sync {
     /// Run (or resume) `scene`, writing `dir/timeseries.csv` (and optionally `dir/run.json`).
@@ -118,6 +122,11 @@ impl ProcessRunner {
             dir.display().to_string(),
             "--quiet".into(),
         ];
+        // The plateau and window detection need dense output; the DEM's default is 10 per
+        // decade. An explicit `--outputs` among the extra arguments wins.
+        if !self.extra_args.iter().any(|x| x == "--outputs" || x.starts_with("--outputs=")) {
+            a.extend(["--outputs".into(), OUTPUTS_PER_DECADE.to_string()]);
+        }
         if resume {
             a.push("--resume".into());
         }
