@@ -78,7 +78,23 @@ fn color(i: usize) -> RGBColor {
     P[i % P.len()]
 }
 
-fn tick(v: f64, log: bool) -> String {
+/// Axis label at `v` (log10 of the value on log axes). On a log axis spanning at least two
+/// decades only the powers of ten are labelled (the others would print rounded values at
+/// unround positions); shorter log axes label every tick with three significant digits.
+fn tick(v: f64, log: bool, log_span: f64) -> String {
+    if log && log_span >= 2.0 {
+        if (v - v.round()).abs() > 1e-6 {
+            return String::new();
+        }
+        let k = v.round() as i32;
+        return if (-3..=3).contains(&k) {
+            let x = 10f64.powi(k);
+            let s = format!("{x:.3}");
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            format!("1e{k}")
+        };
+    }
     let x = if log { 10f64.powf(v) } else { v };
     if x == 0.0 {
         "0".into()
@@ -155,8 +171,8 @@ pub fn render(fig: &Figure, size: (u32, u32)) -> Result<String> {
         root.fill(&WHITE).map_err(err)?;
         let legend_w = (size.0 as f64 * 0.35) as u32;
         let (plot, legend) = root.split_horizontally(size.0 - legend_w);
-        let xf = |v: &f64| tick(*v, fig.x_log);
-        let yf = |v: &f64| tick(*v, fig.y_log);
+        let xf = |v: &f64| tick(*v, fig.x_log, x1 - x0);
+        let yf = |v: &f64| tick(*v, fig.y_log, y1 - y0);
         let mut chart = ChartBuilder::on(&plot)
             .caption(&fig.title, ("sans-serif", 18))
             .margin(12)
