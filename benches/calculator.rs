@@ -11,14 +11,26 @@ use std::hint::black_box;
 
 fn quadrature(c: &mut Criterion) {
     let rod = Rod::new(3.0).unwrap();
-    let t = Temperatures { t_s: 1.0, t_r: 0.8, theta: 0.4 };
+    let t = Temperatures {
+        t_s: 1.0,
+        t_r: 0.8,
+        theta: 0.4,
+    };
     let mut g = c.benchmark_group("quadrature");
     for tol in [1e-3, 1e-6, 1e-9, 1e-12] {
         g.bench_with_input(BenchmarkId::new("d_rr_xi3", tol), &tol, |b, &tol| {
             b.iter(|| cooling::d_rr(black_box(&rod), Method::Quadrature { rel_tol: tol }))
         });
         g.bench_with_input(BenchmarkId::new("gamma_unequal", tol), &tol, |b, &tol| {
-            b.iter(|| cooling::gamma_tilde(black_box(&rod), 0.5, &t, Method::Quadrature { rel_tol: tol }).unwrap())
+            b.iter(|| {
+                cooling::gamma_tilde(
+                    black_box(&rod),
+                    0.5,
+                    &t,
+                    Method::Quadrature { rel_tol: tol },
+                )
+                .unwrap()
+            })
         });
     }
     g.finish();
@@ -31,7 +43,16 @@ fn sampling(c: &mut Criterion) {
     for sampler in [Sampler::Lattice, Sampler::Importance, Sampler::Naive] {
         for n in [1u64 << 14, 1 << 20] {
             g.bench_with_input(BenchmarkId::new(format!("{sampler:?}"), n), &n, |b, &n| {
-                b.iter(|| cooling::d_rr(black_box(&rod), Method::Sampling { sampler, samples: n, seed: 1 }))
+                b.iter(|| {
+                    cooling::d_rr(
+                        black_box(&rod),
+                        Method::Sampling {
+                            sampler,
+                            samples: n,
+                            seed: 1,
+                        },
+                    )
+                })
             });
         }
     }

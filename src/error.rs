@@ -33,7 +33,11 @@ pub enum HaffError {
 impl HaffError {
     /// Shorthand for [`HaffError::OutOfRange`].
     pub fn range(flag: &'static str, value: impl std::fmt::Display, allowed: &'static str) -> Self {
-        HaffError::OutOfRange { flag, value: value.to_string(), allowed }
+        HaffError::OutOfRange {
+            flag,
+            value: value.to_string(),
+            allowed,
+        }
     }
 }
 

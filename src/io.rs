@@ -9,13 +9,22 @@ use std::path::Path;
 /// `rename`). Creates the parent directory if needed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     let io_err = |context: String| move |source| HaffError::Io { context, source };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io_err(format!("creating {}", dir.display())))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(io_err(format!("creating {}", tmp.display())))?;
-    f.write_all(contents).map_err(io_err(format!("writing {}", tmp.display())))?;
-    f.sync_all().map_err(io_err(format!("syncing {}", tmp.display())))?;
+    let mut f =
+        std::fs::File::create(&tmp).map_err(io_err(format!("creating {}", tmp.display())))?;
+    f.write_all(contents)
+        .map_err(io_err(format!("writing {}", tmp.display())))?;
+    f.sync_all()
+        .map_err(io_err(format!("syncing {}", tmp.display())))?;
     drop(f);
     std::fs::rename(&tmp, path).map_err(io_err(format!("renaming into {}", path.display())))
 }

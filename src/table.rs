@@ -52,7 +52,11 @@ pub fn error(e: Option<f64>) -> String {
 /// A value computed by the calculator's quadrature (relative error ≤ 1e-12): 12
 /// significant digits.
 pub fn theory(x: f64) -> String {
-    if x.is_finite() { format!("{x:.11e}") } else { String::new() }
+    if x.is_finite() {
+        format!("{x:.11e}")
+    } else {
+        String::new()
+    }
 }
 
 impl Table {

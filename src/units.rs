@@ -23,11 +23,11 @@ pub const SPHERE_DIAMETER: f64 = 1.0;
 pub const SPHERE_RADIUS: f64 = 0.5 * SPHERE_DIAMETER;
 
 /// Volume of one particle (sphere or rod), `V = π d³ / 6`.
-pub const PARTICLE_VOLUME: f64 = std::f64::consts::PI * SPHERE_DIAMETER * SPHERE_DIAMETER * SPHERE_DIAMETER / 6.0;
+pub const PARTICLE_VOLUME: f64 =
+    std::f64::consts::PI * SPHERE_DIAMETER * SPHERE_DIAMETER * SPHERE_DIAMETER / 6.0;
 
 /// Human-readable statement of the units, written into every table header and JSON output.
-pub const UNITS_STATEMENT: &str =
-    "reduced units: particle mass m = 1, length d = equal-volume sphere diameter = 1; \
+pub const UNITS_STATEMENT: &str = "reduced units: particle mass m = 1, length d = equal-volume sphere diameter = 1; \
      areas and brackets in d^2; Gamma~ in d^2; temperatures are twice the kinetic energy per particle";
 
 /// √π, used by the Maxwellian prefactors.

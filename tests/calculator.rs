@@ -19,12 +19,22 @@ fn sphere_limit_of_every_bracket() {
     // integrand with Φ(0) = 1 is the sphere value 4π d² up to O(ε²) = 1e-18 plus the
     // quadrature estimate.
     let rod = Rod::new(1.0 + 1e-9).unwrap();
-    for temps in [Temperatures::equipartition(), Temperatures { t_s: 0.3, t_r: 2.0, theta: 5.0 }] {
+    for temps in [
+        Temperatures::equipartition(),
+        Temperatures {
+            t_s: 0.3,
+            t_r: 2.0,
+            theta: 5.0,
+        },
+    ] {
         let rr = brackets::rr(&rod, cooling::phi_rr(&rod, &temps), Q);
         let rs = brackets::rs(&rod, cooling::phi_rs(&rod, &temps), Q);
         for b in [rr, rs] {
             assert!(b.value.is_finite());
-            assert!((b.value - four_pi()).abs() <= b.error + 1e-14 * four_pi(), "{b:?}");
+            assert!(
+                (b.value - four_pi()).abs() <= b.error + 1e-14 * four_pi(),
+                "{b:?}"
+            );
         }
     }
 }
@@ -46,7 +56,10 @@ fn near_sphere_expansion_has_no_linear_term() {
     };
     for which in [0, 1] {
         let (a, b) = (f(1e-2, which), f(1e-3, which));
-        assert!(a.abs() < 10.0 && b.abs() < 10.0, "third-order coefficient is O(1): {a} {b}");
+        assert!(
+            a.abs() < 10.0 && b.abs() < 10.0,
+            "third-order coefficient is O(1): {a} {b}"
+        );
         // f/ε changes by O(ε) between the two points: |a − b| ≲ (coefficient of ε⁴) · 1e-2
         assert!((a - b).abs() < 0.1 * a.abs().max(1.0), "{a} vs {b}");
     }
@@ -61,10 +74,19 @@ fn equipartition_reduces_eq12_to_eq15() {
         let rod = Rod::new(xi).unwrap();
         for beta in [0.0, 0.25, 0.5, 0.75, 1.0] {
             for scale in [1.0, 0.01, 40.0] {
-                let t = Temperatures { t_s: scale, t_r: scale, theta: 2.0 * scale / 3.0 };
+                let t = Temperatures {
+                    t_s: scale,
+                    t_r: scale,
+                    theta: 2.0 * scale / 3.0,
+                };
                 let g = cooling::gamma_tilde(&rod, beta, &t, Q).unwrap();
-                let tol = g.gamma_tilde.error + g.gamma_tilde_o.error + 4.0 * f64::EPSILON * g.gamma_tilde.value;
-                assert!((g.gamma_tilde.value - g.gamma_tilde_o.value).abs() <= tol, "xi {xi} beta {beta}: {g:?}");
+                let tol = g.gamma_tilde.error
+                    + g.gamma_tilde_o.error
+                    + 4.0 * f64::EPSILON * g.gamma_tilde.value;
+                assert!(
+                    (g.gamma_tilde.value - g.gamma_tilde_o.value).abs() <= tol,
+                    "xi {xi} beta {beta}: {g:?}"
+                );
             }
         }
     }
@@ -77,7 +99,11 @@ fn d_rs_closed_form_equals_its_quadrature() {
         let k = rod.k();
         let q = reference::bracket_rs(&rod, |x| (1.0 + k * x).sqrt(), 1e-14);
         let exact = reference::d_rs_closed_form(&rod);
-        assert!(((q.value - exact) / exact).abs() < 1e-12, "xi {xi}: {} vs {exact}", q.value);
+        assert!(
+            ((q.value - exact) / exact).abs() < 1e-12,
+            "xi {xi}: {} vs {exact}",
+            q.value
+        );
     }
 }
 
@@ -90,7 +116,11 @@ fn hard_sphere_haff_coefficient() {
     for xi in [1.0, 3.0, 20.0] {
         let rod = Rod::new(xi).unwrap();
         for t_s in [1e-6, 1.0, 1e4] {
-            let t = Temperatures { t_s, t_r: 7.0, theta: 0.1 };
+            let t = Temperatures {
+                t_s,
+                t_r: 7.0,
+                theta: 0.1,
+            };
             let g = cooling::gamma_tilde(&rod, 0.0, &t, Q).unwrap().gamma_tilde;
             assert!(((g.value - expected) / expected).abs() < 1e-14, "{g:?}");
             let dt_k = -(1.0 - 0.81) * g.value * t_s.powf(1.5) / 3.0; // n = m = 1, α = 0.9
@@ -110,7 +140,10 @@ fn haff_law_and_tau() {
         let h = 1e-5 * (1.0 + t);
         let numeric = (temp(t + h) - temp(t - h)) / (2.0 * h);
         let exact = -(1.0 - alpha * alpha) * n * temp(t).powf(1.5) * g;
-        assert!(((numeric - exact) / exact).abs() < 1e-8, "t = {t}: {numeric} vs {exact}");
+        assert!(
+            ((numeric - exact) / exact).abs() < 1e-8,
+            "t = {t}: {numeric} vs {exact}"
+        );
     }
 }
 
@@ -120,8 +153,12 @@ fn long_rod_limits() {
     // D_RR/A_RR → ∫∫₀¹ √(1 + 3/2 (w₁² + w₂²)) = 1.396552… and
     // D_RS/A_RS → ∫₀¹ √(1 + 3/2 w²) = ½[√(5/2) + asinh(√(3/2))/√(3/2)] = 1.211767….
     let lim_rs = 0.5 * (2.5f64.sqrt() + 1.5f64.sqrt().asinh() / 1.5f64.sqrt());
-    let lim_rr = reference::integrate_unit_square(|a, b| (1.0 + 1.5 * (a * a + b * b)).sqrt(), 1e-14).value;
-    assert!((lim_rs - 1.211_767).abs() < 5e-7 && (lim_rr - 1.396_552).abs() < 5e-7, "{lim_rr} {lim_rs}");
+    let lim_rr =
+        reference::integrate_unit_square(|a, b| (1.0 + 1.5 * (a * a + b * b)).sqrt(), 1e-14).value;
+    assert!(
+        (lim_rs - 1.211_767).abs() < 5e-7 && (lim_rr - 1.396_552).abs() < 5e-7,
+        "{lim_rr} {lim_rs}"
+    );
     // The approach is slow: the relative weight of the caps and edges falls like
     // r/l ∝ ξ^{-1} (RR) and R/l ∝ ξ^{-2/3} (RS). Each decade of ξ must shrink the gap by
     // at least 10^{2/3}/1.5 ≈ 3 (a margin for the sub-leading terms).
@@ -152,7 +189,15 @@ fn orientation_averaged_areas() {
         let q = brackets::rs(&rod, |_| 1.0, Q);
         assert!((q.value - a_rs).abs() <= q.error + 1e-14 * a_rs);
         for sampler in [Sampler::Lattice, Sampler::Importance] {
-            let s = brackets::rr(&rod, |_| 1.0, Method::Sampling { sampler, samples: 5000, seed: 3 });
+            let s = brackets::rr(
+                &rod,
+                |_| 1.0,
+                Method::Sampling {
+                    sampler,
+                    samples: 5000,
+                    seed: 3,
+                },
+            );
             assert!((s.value - a_rr).abs() < 1e-12 * a_rr, "{sampler:?}");
         }
     }
@@ -180,10 +225,20 @@ fn samplers_agree_with_quadrature_within_four_standard_errors() {
         let ref_rs = brackets::rs(&rod, prs, Q);
         for sampler in [Sampler::Importance, Sampler::Lattice, Sampler::Naive] {
             for seed in 0..20u64 {
-                let m = Method::Sampling { sampler, samples: 20_000, seed };
-                for (est, reference) in [(brackets::rr(&rod, prr, m), ref_rr), (brackets::rs(&rod, prs, m), ref_rs)] {
+                let m = Method::Sampling {
+                    sampler,
+                    samples: 20_000,
+                    seed,
+                };
+                for (est, reference) in [
+                    (brackets::rr(&rod, prr, m), ref_rr),
+                    (brackets::rs(&rod, prs, m), ref_rs),
+                ] {
                     let z = (est.value - reference.value) / est.error.hypot(reference.error);
-                    assert!(z.abs() < 4.0, "xi {xi} {sampler:?} seed {seed}: z = {z}, {est:?} vs {reference:?}");
+                    assert!(
+                        z.abs() < 4.0,
+                        "xi {xi} {sampler:?} seed {seed}: z = {z}, {est:?} vs {reference:?}"
+                    );
                 }
             }
         }
@@ -197,7 +252,11 @@ fn gamma_by_sampling_agrees_with_quadrature() {
         let t = Temperatures { t_s, t_r, theta };
         let q = cooling::gamma_tilde(&rod, beta, &t, Q).unwrap().gamma_tilde;
         for seed in 0..20u64 {
-            let m = Method::Sampling { sampler: Sampler::Importance, samples: 10_000, seed };
+            let m = Method::Sampling {
+                sampler: Sampler::Importance,
+                samples: 10_000,
+                seed,
+            };
             let s = cooling::gamma_tilde(&rod, beta, &t, m).unwrap().gamma_tilde;
             let z = (s.value - q.value) / s.error.hypot(q.error);
             assert!(z.abs() < 4.0, "xi {xi} beta {beta} seed {seed}: z = {z}");
@@ -213,24 +272,67 @@ fn standard_error_falls_as_inverse_square_root() {
     let k = rod.k();
     let f = move |x: f64| (1.0 + k * x).sqrt();
     for seed in [1, 2, 3] {
-        let se = |n| brackets::rr(&rod, f, Method::Sampling { sampler: Sampler::Importance, samples: n, seed }).error;
+        let se = |n| {
+            brackets::rr(
+                &rod,
+                f,
+                Method::Sampling {
+                    sampler: Sampler::Importance,
+                    samples: n,
+                    seed,
+                },
+            )
+            .error
+        };
         let ratio = se(10_000) / se(160_000);
-        assert!((ratio / 4.0 - 1.0).abs() < 0.05, "seed {seed}: ratio {ratio}");
+        assert!(
+            (ratio / 4.0 - 1.0).abs() < 0.05,
+            "seed {seed}: ratio {ratio}"
+        );
     }
     // The lattice estimator converges faster than N^{-1/2}: 16× the points must cut its
     // error by far more than 4 (second order would give ~256).
-    let se = |n| brackets::rr(&rod, f, Method::Sampling { sampler: Sampler::Lattice, samples: n, seed: 1 }).error;
+    let se = |n| {
+        brackets::rr(
+            &rod,
+            f,
+            Method::Sampling {
+                sampler: Sampler::Lattice,
+                samples: n,
+                seed: 1,
+            },
+        )
+        .error
+    };
     assert!(se(16_000) / se(256_000) > 16.0);
 }
 
 #[test]
 fn same_seed_same_numbers_for_any_thread_count() {
     let rod = Rod::new(2.0).unwrap();
-    let t = Temperatures { t_s: 1.0, t_r: 0.7, theta: 0.9 };
+    let t = Temperatures {
+        t_s: 1.0,
+        t_r: 0.7,
+        theta: 0.9,
+    };
     let run = |threads: usize, sampler| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
-            cooling::gamma_tilde(&rod, 0.4, &t, Method::Sampling { sampler, samples: 100_000, seed: 42 }).unwrap().gamma_tilde
+            cooling::gamma_tilde(
+                &rod,
+                0.4,
+                &t,
+                Method::Sampling {
+                    sampler,
+                    samples: 100_000,
+                    seed: 42,
+                },
+            )
+            .unwrap()
+            .gamma_tilde
         })
     };
     for sampler in [Sampler::Importance, Sampler::Lattice, Sampler::Naive] {
@@ -246,32 +348,84 @@ fn hard_cases_stay_finite_and_smooth() {
     let check = |xi: f64, t: Temperatures| {
         let rod = Rod::new(xi).unwrap();
         let g = cooling::gamma_tilde(&rod, 0.5, &t, Q).unwrap();
-        assert!(g.gamma_tilde.value.is_finite() && g.gamma_tilde.value > 0.0, "{xi} {t:?}");
-        assert!(g.gamma_tilde.error.is_finite() && g.gamma_tilde.relative_error() < 1e-10, "{g:?}");
+        assert!(
+            g.gamma_tilde.value.is_finite() && g.gamma_tilde.value > 0.0,
+            "{xi} {t:?}"
+        );
+        assert!(
+            g.gamma_tilde.error.is_finite() && g.gamma_tilde.relative_error() < 1e-10,
+            "{g:?}"
+        );
         g.gamma_tilde.value
     };
     // θ/T_R → 0: Γ̃ is continuous; between θ = 1e-12 and 1e-9 it moves by O(1e-9) relative
-    let a = check(3.0, Temperatures { t_s: 1.0, t_r: 1.0, theta: 1e-12 });
-    let b = check(3.0, Temperatures { t_s: 1.0, t_r: 1.0, theta: 1e-9 });
+    let a = check(
+        3.0,
+        Temperatures {
+            t_s: 1.0,
+            t_r: 1.0,
+            theta: 1e-12,
+        },
+    );
+    let b = check(
+        3.0,
+        Temperatures {
+            t_s: 1.0,
+            t_r: 1.0,
+            theta: 1e-9,
+        },
+    );
     assert!(((a - b) / a).abs() < 1e-8);
     // θ/T_R large, T_S ≪ T_R
-    check(3.0, Temperatures { t_s: 1.0, t_r: 1.0, theta: 1e6 });
-    check(3.0, Temperatures { t_s: 1e-9, t_r: 1.0, theta: 0.5 });
+    check(
+        3.0,
+        Temperatures {
+            t_s: 1.0,
+            t_r: 1.0,
+            theta: 1e6,
+        },
+    );
+    check(
+        3.0,
+        Temperatures {
+            t_s: 1e-9,
+            t_r: 1.0,
+            theta: 0.5,
+        },
+    );
     // near-spheres and long rods
     let s1 = check(1.0 + 1e-9, Temperatures::equipartition());
     let s0 = check(1.0, Temperatures::equipartition());
     assert!(((s1 - s0) / s0).abs() < 1e-12);
-    check(50.0, Temperatures { t_s: 1.0, t_r: 3.0, theta: 0.01 });
+    check(
+        50.0,
+        Temperatures {
+            t_s: 1.0,
+            t_r: 3.0,
+            theta: 0.01,
+        },
+    );
 }
 
 #[test]
 fn bad_input_is_rejected_with_the_flag_named() {
     let rod = Rod::new(2.0).unwrap();
-    let e = cooling::gamma_tilde(&rod, 1.5, &Temperatures::equipartition(), Q).unwrap_err().to_string();
+    let e = cooling::gamma_tilde(&rod, 1.5, &Temperatures::equipartition(), Q)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--beta") && e.contains("[0, 1]"), "{e}");
-    for (ts, tr, th, flag) in [(0.0, 1.0, 1.0, "--t-s"), (1.0, f64::NAN, 1.0, "--t-r"), (1.0, 1.0, -2.0, "--theta")] {
+    for (ts, tr, th, flag) in [
+        (0.0, 1.0, 1.0, "--t-s"),
+        (1.0, f64::NAN, 1.0, "--t-r"),
+        (1.0, 1.0, -2.0, "--theta"),
+    ] {
         let e = Temperatures::new(ts, tr, th).unwrap_err().to_string();
         assert!(e.contains(flag) && e.contains("> 0"), "{e}");
     }
-    assert!(cooling::check_alpha(1.1).unwrap_err().to_string().contains("--alpha"));
+    assert!(
+        cooling::check_alpha(1.1)
+            .unwrap_err()
+            .to_string()
+            .contains("--alpha")
+    );
 }

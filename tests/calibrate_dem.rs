@@ -6,7 +6,20 @@ use std::process::Command;
 
 fn calibrate(out: &std::path::Path, runs: &std::path::Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(["calibrate", "--quick", "--n", "128", "--seeds", "1", "--xi", "2", "--beta", "0.5,1", "--eta", "0.05"])
+        .args([
+            "calibrate",
+            "--quick",
+            "--n",
+            "128",
+            "--seeds",
+            "1",
+            "--xi",
+            "2",
+            "--beta",
+            "0.5,1",
+            "--eta",
+            "0.05",
+        ])
         .args(["--until-temperature", "0.3", "--runner", "dem", "--out"])
         .arg(out)
         .arg("--runs")
@@ -17,7 +30,9 @@ fn calibrate(out: &std::path::Path, runs: &std::path::Path) -> std::process::Out
 
 fn columns(path: &std::path::Path) -> (Vec<String>, usize) {
     let text = std::fs::read_to_string(path).unwrap();
-    let mut rdr = csv::ReaderBuilder::new().comment(Some(b'#')).from_reader(text.as_bytes());
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
     let cols = rdr.headers().unwrap().iter().map(String::from).collect();
     (cols, rdr.records().count())
 }
@@ -29,16 +44,35 @@ fn quick_sweep_with_the_dem_writes_tables_and_figures() {
     let o = calibrate(&out, &runs);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (fit_cols, fit_rows) = columns(&out.join("d_rs_fit.csv"));
-    for c in ["xi", "alpha", "beta", "d_rs_fit [d^2]", "d_rs_fit_err [d^2]", "d_rs_exact [d^2]", "d_rr [d^2]"] {
-        assert!(fit_cols.iter().any(|x| x == c), "d_rs_fit.csv lacks {c}: {fit_cols:?}");
+    for c in [
+        "xi",
+        "alpha",
+        "beta",
+        "d_rs_fit [d^2]",
+        "d_rs_fit_err [d^2]",
+        "d_rs_exact [d^2]",
+        "d_rr [d^2]",
+    ] {
+        assert!(
+            fit_cols.iter().any(|x| x == c),
+            "d_rs_fit.csv lacks {c}: {fit_cols:?}"
+        );
     }
     assert!(fit_rows >= 2, "one row per (ξ, α) and per β");
     let (pl_cols, pl_rows) = columns(&out.join("plateaus.csv"));
-    for c in ["t_r_over_t_s", "theta_over_t_r", "t_r_over_t", "theta_over_t_r_err"] {
+    for c in [
+        "t_r_over_t_s",
+        "theta_over_t_r",
+        "t_r_over_t",
+        "theta_over_t_r_err",
+    ] {
         assert!(pl_cols.iter().any(|x| x == c), "plateaus.csv lacks {c}");
     }
     assert_eq!(pl_rows, 2, "one row per (ξ, β, α)");
-    let figs: Vec<_> = std::fs::read_dir(out.join("figures")).unwrap().map(|e| e.unwrap().path()).collect();
+    let figs: Vec<_> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     assert!(figs.len() >= 4, "{figs:?}");
     for f in &figs {
         let text = std::fs::read_to_string(f).unwrap();
@@ -51,7 +85,14 @@ fn quick_sweep_with_the_dem_writes_tables_and_figures() {
     let before = std::fs::read_to_string(out.join("d_rs_fit.csv")).unwrap();
     let o = calibrate(&out, &runs);
     assert!(o.status.success());
-    let said = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(said.contains("0 run now, 2 reused"), "{said}");
-    assert_eq!(std::fs::read_to_string(out.join("d_rs_fit.csv")).unwrap(), before);
+    assert_eq!(
+        std::fs::read_to_string(out.join("d_rs_fit.csv")).unwrap(),
+        before
+    );
 }

@@ -76,13 +76,17 @@ fn short_run_writes_timeseries_and_run_json() {
     let rod = haff::geometry::Rod::new(3.0).unwrap();
     let q = haff::theory::Method::Quadrature { rel_tol: 1e-12 };
     let c = haff::theory::cooling::d_rr(&rod, q);
-    let g_o = haff::theory::cooling::gamma_tilde_o(0.5, c, haff::theory::cooling::d_rs(&rod, q), q).value;
+    let g_o =
+        haff::theory::cooling::gamma_tilde_o(0.5, c, haff::theory::cooling::d_rs(&rod, q), q).value;
     let n = 0.05 / (std::f64::consts::PI / 6.0);
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         let (t, tau): (f64, f64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
         let expected = 0.5 * (1.0 - 0.81) * n * g_o * t;
-        assert!((tau - expected).abs() <= 1e-12 * expected.abs().max(1e-300) + 1e-15, "{line}");
+        assert!(
+            (tau - expected).abs() <= 1e-12 * expected.abs().max(1e-300) + 1e-15,
+            "{line}"
+        );
     }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();

@@ -10,11 +10,17 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn segment(centre: Vector3<f64>, u: Vector3<f64>, half: f64) -> Segment {
-    Segment::new(Point3::from(centre - u * half), Point3::from(centre + u * half))
+    Segment::new(
+        Point3::from(centre - u * half),
+        Point3::from(centre + u * half),
+    )
 }
 
 /// Closest points of two shapes at the identity pose (parry's GJK/segment routines).
-fn closest(a: &dyn parry3d_f64::shape::Shape, b: &dyn parry3d_f64::shape::Shape) -> (Point3<f64>, Point3<f64>) {
+fn closest(
+    a: &dyn parry3d_f64::shape::Shape,
+    b: &dyn parry3d_f64::shape::Shape,
+) -> (Point3<f64>, Point3<f64>) {
     let id = Isometry3::identity();
     match query::closest_points(&id, a, &id, b, 10.0).unwrap() {
         ClosestPoints::WithinMargin(p, q) => (p, q),
@@ -33,28 +39,54 @@ fn check_rr(rod: &Rod, p: &haff::geometry::excluded::RrPoint) {
     let s1 = segment(Vector3::zeros(), p.u1, lh);
     let s2 = segment(p.centre2, p.u2, lh);
     let d = query::distance(&Isometry3::identity(), &s1, &Isometry3::identity(), &s2).unwrap();
-    assert!((d - 2.0 * rod.radius).abs() < DIST_TOL, "{:?}: distance {d} vs {} {p:?}", p.piece, 2.0 * rod.radius);
+    assert!(
+        (d - 2.0 * rod.radius).abs() < DIST_TOL,
+        "{:?}: distance {d} vs {} {p:?}",
+        p.piece,
+        2.0 * rod.radius
+    );
     // The normal is the gradient of the segment distance in the centre position: the
     // directional derivative along n must be 1 (|∇dist| = 1); central difference error
     // O(h²/r + ε/h) ≈ 1e-10 at h = 1e-5. Well conditioned even for parallel rods.
     let h = 1e-5;
     let dist_at = |c: Vector3<f64>| {
-        query::distance(&Isometry3::identity(), &s1, &Isometry3::identity(), &segment(c, p.u2, lh)).unwrap()
+        query::distance(
+            &Isometry3::identity(),
+            &s1,
+            &Isometry3::identity(),
+            &segment(c, p.u2, lh),
+        )
+        .unwrap()
     };
     let slope = (dist_at(p.centre2 + p.normal * h) - dist_at(p.centre2 - p.normal * h)) / (2.0 * h);
-    assert!((slope - 1.0).abs() < 1e-6, "{:?}: slope {slope} {p:?}", p.piece);
+    assert!(
+        (slope - 1.0).abs() < 1e-6,
+        "{:?}: slope {slope} {p:?}",
+        p.piece
+    );
     if p.u1.cross(&p.u2).norm() <= 0.1 {
         // nearly parallel: parry's closest points are ill-conditioned, stop here
         return;
     }
     let (c1, c2) = closest(&s1, &s2);
     let n = (c2 - c1).normalize();
-    assert!((n - p.normal).norm() < 1e-7, "{:?}: normal {:?} vs {p:?}", p.piece, n.as_slice());
+    assert!(
+        (n - p.normal).norm() < 1e-7,
+        "{:?}: normal {:?} vs {p:?}",
+        p.piece,
+        n.as_slice()
+    );
     {
         // unique closest points: the lever arms follow from parry's points
         let a1 = c1.coords.cross(&n).norm_squared();
         let a2 = (c2.coords - p.centre2).cross(&n).norm_squared();
-        assert!((a1 - p.a1_sq).abs() < 1e-9 && (a2 - p.a2_sq).abs() < 1e-9, "{:?}: {a1} {a2} vs {} {}", p.piece, p.a1_sq, p.a2_sq);
+        assert!(
+            (a1 - p.a1_sq).abs() < 1e-9 && (a2 - p.a2_sq).abs() < 1e-9,
+            "{:?}: {a1} {a2} vs {} {}",
+            p.piece,
+            p.a1_sq,
+            p.a2_sq
+        );
     }
     assert!(p.s1.abs() <= lh * (1.0 + 1e-15) && p.s2.abs() <= lh * (1.0 + 1e-15));
 }
@@ -98,8 +130,15 @@ fn rod_sphere_points_lie_on_the_excluded_surface() {
             let id = Isometry3::identity();
             let at = Isometry3::translation(p.centre2.x, p.centre2.y, p.centre2.z);
             let d = query::distance(&id, &seg, &at, &ball).unwrap() + 1e-9;
-            assert!((d - rod.rs_contact_radius()).abs() < 1e-9, "{:?}: {d}", p.piece);
-            let (c1, _) = closest(&seg, &Segment::new(Point3::from(p.centre2), Point3::from(p.centre2)));
+            assert!(
+                (d - rod.rs_contact_radius()).abs() < 1e-9,
+                "{:?}: {d}",
+                p.piece
+            );
+            let (c1, _) = closest(
+                &seg,
+                &Segment::new(Point3::from(p.centre2), Point3::from(p.centre2)),
+            );
             let n = (p.centre2 - c1.coords).normalize();
             assert!((n - p.normal).norm() < 1e-9);
             assert!((c1.coords.cross(&n).norm_squared() - p.a1_sq).abs() < 1e-9);
@@ -123,6 +162,9 @@ fn pieces_are_drawn_in_proportion_to_their_area() {
     for (i, piece) in RrPiece::ALL.iter().enumerate() {
         let p = surf.piece_area(*piece) / surf.area();
         let sd = (n as f64 * p * (1.0 - p)).sqrt();
-        assert!((counts[i] as f64 - n as f64 * p).abs() < 4.0 * sd, "{piece:?}");
+        assert!(
+            (counts[i] as f64 - n as f64 * p).abs() < 4.0 * sd,
+            "{piece:?}"
+        );
     }
 }

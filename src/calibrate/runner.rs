@@ -124,7 +124,11 @@ impl ProcessRunner {
         ];
         // The plateau and window detection need dense output; the DEM's default is 10 per
         // decade. An explicit `--outputs` among the extra arguments wins.
-        if !self.extra_args.iter().any(|x| x == "--outputs" || x.starts_with("--outputs=")) {
+        if !self
+            .extra_args
+            .iter()
+            .any(|x| x == "--outputs" || x.starts_with("--outputs="))
+        {
             a.extend(["--outputs".into(), OUTPUTS_PER_DECADE.to_string()]);
         }
         if resume {

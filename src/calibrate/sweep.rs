@@ -609,7 +609,10 @@ pub fn fit_table(c: &Calibration) -> Table {
             error(f.seed_error),
             theory(f.d_rs_exact),
             theory(f.d_rr),
-            measured(d.map(|d| d / f.d_rs_exact), f.error().map(|e| e / f.d_rs_exact)),
+            measured(
+                d.map(|d| d / f.d_rs_exact),
+                f.error().map(|e| e / f.d_rs_exact),
+            ),
             measured(d.map(|d| d / a_ss), f.error().map(|e| e / a_ss)),
             theory(f.d_rs_exact / a_ss),
             theory(f.d_rr / a_ss),
@@ -684,7 +687,10 @@ pub fn plateau_table(c: &Calibration) -> Table {
             error(gm.map(|g| g.1)),
             p.gamma_eq12.map_or(String::new(), theory),
             theory(p.gamma_o_exact),
-            measured(gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e), gm.zip(p.gamma_eq12).map(|(g, e)| g.1 / e)),
+            measured(
+                gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e),
+                gm.zip(p.gamma_eq12).map(|(g, e)| g.1 / e),
+            ),
         ]);
         t.rows.push(row);
     }

@@ -50,8 +50,14 @@ impl Target {
         match self {
             Target::DrrXi3 => cooling::d_rr(&rod, method),
             Target::GammaUnequal => {
-                let t = Temperatures { t_s: 1.0, t_r: 0.8, theta: 0.4 };
-                cooling::gamma_tilde(&rod, 0.5, &t, method).expect("β = 0.5 is valid").gamma_tilde
+                let t = Temperatures {
+                    t_s: 1.0,
+                    t_r: 0.8,
+                    theta: 0.4,
+                };
+                cooling::gamma_tilde(&rod, 0.5, &t, method)
+                    .expect("β = 0.5 is valid")
+                    .gamma_tilde
             }
         }
     }
@@ -103,12 +109,18 @@ pub fn measure(budget: f64) -> Vec<Row> {
                 let start = Instant::now();
                 let mut n = 1u64 << 10;
                 let (e, secs) = loop {
-                    let m = Method::Sampling { sampler, samples: n, seed: 1 };
+                    let m = Method::Sampling {
+                        sampler,
+                        samples: n,
+                        seed: 1,
+                    };
                     let t0 = Instant::now();
                     let e = target.eval(m);
                     let secs = t0.elapsed().as_secs_f64();
                     // stop when met, or when doubling again would overrun the budget
-                    if e.relative_error() <= req || start.elapsed().as_secs_f64() + 2.0 * secs > budget {
+                    if e.relative_error() <= req
+                        || start.elapsed().as_secs_f64() + 2.0 * secs > budget
+                    {
                         break (e, secs);
                     }
                     n *= 2;
@@ -146,11 +158,28 @@ fn timed_median<F: Fn() -> Estimate>(f: F) -> (Estimate, f64) {
 /// The CSV text.
 pub fn to_csv(rows: &[Row], budget: f64) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "# haff {} — speed against error of the calculator's evaluators", env!("CARGO_PKG_VERSION"));
-    let _ = writeln!(s, "# units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads", rayon::current_num_threads());
-    let _ = writeln!(s, "# achieved_rel_error is against quadrature at rel. tol 1e-14; reported_rel_error is the evaluator's own (quadrature estimate / one standard error)");
-    let _ = writeln!(s, "# samplers double their points per bracket until reported <= requested or a {budget} s budget ends; rel_variance_per_sample = N (stderr/value)^2; NA where not applicable");
-    let _ = writeln!(s, "target,evaluator,requested_rel_error,reported_rel_error,achieved_rel_error,samples,seconds,rel_variance_per_sample");
+    let _ = writeln!(
+        s,
+        "# haff {} — speed against error of the calculator's evaluators",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        s,
+        "# units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads",
+        rayon::current_num_threads()
+    );
+    let _ = writeln!(
+        s,
+        "# achieved_rel_error is against quadrature at rel. tol 1e-14; reported_rel_error is the evaluator's own (quadrature estimate / one standard error)"
+    );
+    let _ = writeln!(
+        s,
+        "# samplers double their points per bracket until reported <= requested or a {budget} s budget ends; rel_variance_per_sample = N (stderr/value)^2; NA where not applicable"
+    );
+    let _ = writeln!(
+        s,
+        "target,evaluator,requested_rel_error,reported_rel_error,achieved_rel_error,samples,seconds,rel_variance_per_sample"
+    );
     for r in rows {
         let opt = |x: Option<String>| x.unwrap_or_else(|| "NA".into());
         let _ = writeln!(

@@ -201,7 +201,10 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         BackendChoice::Auto => match crate::dem::gpu::probe_adapter() {
             Ok(p) if !p.software => true,
             Ok(p) => {
-                notes.push(format!("backend auto: only a software GPU adapter ({}), using the CPU", p.description));
+                notes.push(format!(
+                    "backend auto: only a software GPU adapter ({}), using the CPU",
+                    p.description
+                ));
                 false
             }
             Err(_) => {
@@ -220,14 +223,19 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
     }
     let (mut sys, driver): (Box<dyn Backend>, DriverState) = match resume {
         Some(ck) if use_gpu => {
-            let st = ck.state.ok_or_else(|| HaffError::Numerical("the checkpoint holds no particle state".into()))?;
+            let st = ck.state.ok_or_else(|| {
+                HaffError::Numerical("the checkpoint holds no particle state".into())
+            })?;
             (Box::new(gpu_system(&model, &st)?), ck.driver)
         }
         Some(ck) => {
             let cpu = ck
                 .cpu
                 .ok_or_else(|| HaffError::Numerical("the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)".into()))?;
-            (Box::new(CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?), ck.driver)
+            (
+                Box::new(CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?),
+                ck.driver,
+            )
         }
         None => {
             let st = initial_state(&scene, &model)?;
@@ -311,6 +319,9 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
 }
 
 /// The GPU backend, with its errors as one-line messages naming `--backend`.
-fn gpu_system(model: &crate::dem::state::Model, st: &crate::dem::state::State) -> anyhow::Result<crate::dem::gpu::GpuSystem> {
+fn gpu_system(
+    model: &crate::dem::state::Model,
+    st: &crate::dem::state::State,
+) -> anyhow::Result<crate::dem::gpu::GpuSystem> {
     crate::dem::gpu::GpuSystem::new(model, st).map_err(|e| anyhow::anyhow!("--backend gpu: {e}"))
 }

@@ -24,7 +24,8 @@ pub fn sig(value: f64, error: f64) -> String {
     if value == 0.0 || !(error > 0.0) {
         return format!("{value:.15e}");
     }
-    let decimals = (value.abs().log10().floor() - error.log10().floor() + 1.0).clamp(0.0, 15.0) as usize;
+    let decimals =
+        (value.abs().log10().floor() - error.log10().floor() + 1.0).clamp(0.0, 15.0) as usize;
     format!("{value:.decimals$e}")
 }
 
@@ -35,10 +36,19 @@ mod tests {
     #[test]
     fn rounds_to_the_error() {
         assert_eq!(with_error(1.234_567_89, 0.0012), "1.2346 ± 1.2e-3");
-        assert_eq!(with_error(23.213_148_624_159_39, 7.6e-13), "23.21314862415939 ± 7.6e-13");
-        assert_eq!(with_error(12.566370614359172, 0.0), "12.566370614359172 (exact)");
+        assert_eq!(
+            with_error(23.213_148_624_159_39, 7.6e-13),
+            "23.21314862415939 ± 7.6e-13"
+        );
+        assert_eq!(
+            with_error(12.566370614359172, 0.0),
+            "12.566370614359172 (exact)"
+        );
         assert_eq!(with_error(1.5e-8, 2.5e-11), "1.5000e-8 ± 2.5e-11");
-        assert_eq!(super::sig(23.213_148_624_159_39, 7.6e-13), "2.321314862415939e1");
+        assert_eq!(
+            super::sig(23.213_148_624_159_39, 7.6e-13),
+            "2.321314862415939e1"
+        );
         assert_eq!(super::sig(1.0, 0.05), "1.000e0");
     }
 }

@@ -1,11 +1,11 @@
 //! `haff gamma`: the cooling coefficient Γ̃ of Eq. (12) with its error.
 
 use super::{format::with_error, parse};
+use crate::HaffError;
 use crate::geometry::Rod;
 use crate::theory::sampling::Sampler;
 use crate::theory::{Estimate, GammaResult, Method, Temperatures, cooling};
 use crate::units::UNITS_STATEMENT;
-use crate::HaffError;
 
 /// Which evaluator `--method` selects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -72,7 +72,12 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
         MethodChoice::Auto => a.samples.is_some(),
         MethodChoice::Quadrature => {
             if a.samples.is_some() {
-                return Err(HaffError::range("--samples", a.samples.unwrap_or(0), "applies only to --method sampling").into());
+                return Err(HaffError::range(
+                    "--samples",
+                    a.samples.unwrap_or(0),
+                    "applies only to --method sampling",
+                )
+                .into());
             }
             false
         }
@@ -82,19 +87,32 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
     let (result, method, met) = if sampling {
         match a.samples {
             Some(n) => {
-                let m = Method::Sampling { sampler: a.sampler, samples: n, seed: a.seed };
+                let m = Method::Sampling {
+                    sampler: a.sampler,
+                    samples: n,
+                    seed: a.seed,
+                };
                 (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
             }
-            None => adaptive_sampling(&rod, beta, &temps, a.sampler, a.seed, a.tol.unwrap_or(1e-4))?,
+            None => {
+                adaptive_sampling(&rod, beta, &temps, a.sampler, a.seed, a.tol.unwrap_or(1e-4))?
+            }
         }
     } else {
-        let m = Method::Quadrature { rel_tol: a.tol.unwrap_or(1e-10) };
+        let m = Method::Quadrature {
+            rel_tol: a.tol.unwrap_or(1e-10),
+        };
         (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
     };
     let seconds = start.elapsed().as_secs_f64();
     let zeta = a.alpha.map(|al| result.gamma_tilde.scale(1.0 - al * al));
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&json(&a, beta, &temps, &result, method, seconds, zeta, met))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json(
+                &a, beta, &temps, &result, method, seconds, zeta, met
+            ))?
+        );
     } else {
         print_text(&a, beta, &temps, &result, method, seconds, zeta, met);
     }
@@ -102,10 +120,21 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
 }
 
 /// Double the sample count until the relative standard error of Γ̃ is at most `tol`.
-fn adaptive_sampling(rod: &Rod, beta: f64, temps: &Temperatures, sampler: Sampler, seed: u64, tol: f64) -> anyhow::Result<(GammaResult, Method, bool)> {
+fn adaptive_sampling(
+    rod: &Rod,
+    beta: f64,
+    temps: &Temperatures,
+    sampler: Sampler,
+    seed: u64,
+    tol: f64,
+) -> anyhow::Result<(GammaResult, Method, bool)> {
     let mut n = 1u64 << 12;
     loop {
-        let m = Method::Sampling { sampler, samples: n, seed };
+        let m = Method::Sampling {
+            sampler,
+            samples: n,
+            seed,
+        };
         let r = cooling::gamma_tilde(rod, beta, temps, m)?;
         let met = r.gamma_tilde.relative_error() <= tol;
         if met || n >= MAX_SAMPLES {
@@ -116,7 +145,16 @@ fn adaptive_sampling(rod: &Rod, beta: f64, temps: &Temperatures, sampler: Sample
 }
 
 #[allow(clippy::too_many_arguments)]
-fn json(a: &GammaArgs, beta: f64, t: &Temperatures, r: &GammaResult, method: Method, seconds: f64, zeta: Option<Estimate>, met: bool) -> serde_json::Value {
+fn json(
+    a: &GammaArgs,
+    beta: f64,
+    t: &Temperatures,
+    r: &GammaResult,
+    method: Method,
+    seconds: f64,
+    zeta: Option<Estimate>,
+    met: bool,
+) -> serde_json::Value {
     let samples = match method {
         Method::Sampling { samples, .. } => Some(samples),
         Method::Quadrature { .. } => None,
@@ -142,27 +180,53 @@ fn json(a: &GammaArgs, beta: f64, t: &Temperatures, r: &GammaResult, method: Met
 }
 
 #[allow(clippy::too_many_arguments)]
-fn print_text(a: &GammaArgs, beta: f64, t: &Temperatures, r: &GammaResult, method: Method, seconds: f64, zeta: Option<Estimate>, met: bool) {
+fn print_text(
+    a: &GammaArgs,
+    beta: f64,
+    t: &Temperatures,
+    r: &GammaResult,
+    method: Method,
+    seconds: f64,
+    zeta: Option<Estimate>,
+    met: bool,
+) {
     println!(
         "haff gamma: ξ = {}, β = {}, T_S = {}, T_R = {}, θ = {} (mixture T = {})",
-        a.xi, beta, t.t_s, t.t_r, t.theta, t.mixture(beta)
+        a.xi,
+        beta,
+        t.t_s,
+        t.t_r,
+        t.theta,
+        t.mixture(beta)
     );
     let w = |e: Estimate| with_error(e.value, e.error);
     println!("  Γ̃        = {} d^2   (Eq. 12)", w(r.gamma_tilde));
-    println!("  Γ̃_o      = {} d^2   (Eq. 15, equipartition)", w(r.gamma_tilde_o));
+    println!(
+        "  Γ̃_o      = {} d^2   (Eq. 15, equipartition)",
+        w(r.gamma_tilde_o)
+    );
     println!("  ⟨Φ_RR⟩    = {} d^2", w(r.bracket_rr));
     println!("  ⟨Φ_RS⟩    = {} d^2", w(r.bracket_rs));
     println!("  ⟨1⟩_SS    = {} d^2", with_error(r.bracket_ss, 0.0));
     println!("  D_RR      = {} d^2", w(r.d_rr));
     println!("  D_RS      = {} d^2", w(r.d_rs));
     if let (Some(z), Some(al)) = (zeta, a.alpha) {
-        println!("  ζ         = {} n d^2 sqrt(T/m)   (−d ln T/dt = (1−α²) Γ̃, α = {al})", w(z));
+        println!(
+            "  ζ         = {} n d^2 sqrt(T/m)   (−d ln T/dt = (1−α²) Γ̃, α = {al})",
+            w(z)
+        );
     }
     let kind = match method {
         Method::Quadrature { .. } => "quadrature error estimates".to_string(),
-        Method::Sampling { samples, .. } => format!("one standard error, {samples} points per bracket"),
+        Method::Sampling { samples, .. } => {
+            format!("one standard error, {samples} points per bracket")
+        }
     };
-    println!("  method {}, errors are {kind}; {:.3} ms", method.name(), seconds * 1e3);
+    println!(
+        "  method {}, errors are {kind}; {:.3} ms",
+        method.name(),
+        seconds * 1e3
+    );
     if !met {
         println!("  note: the sampler stopped at its sample cap before reaching --tol");
     }

@@ -302,7 +302,11 @@ fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
         "  Γ̃_o       = {} d^2   (Eq. 15, equipartition)",
         with_error(st.gamma_tilde_o.value, st.gamma_tilde_o.error)
     );
-    let _ = writeln!(out, "  Γ̃/Γ̃_o     = {}", with_error(st.gamma_tilde_over_gamma_o, e_ratio));
+    let _ = writeln!(
+        out,
+        "  Γ̃/Γ̃_o     = {}",
+        with_error(st.gamma_tilde_over_gamma_o, e_ratio)
+    );
     let rates: Vec<String> = st
         .relaxation_rates
         .iter()
@@ -401,6 +405,7 @@ fn derived_errors(st: &CoolingState) -> (f64, Option<f64>, f64) {
     };
     let e_f = f * f * (dx * ex).hypot(st.beta * ey);
     let e_s = st.t_r_over_t_s.map(|x| (e_f / x).hypot(f * ex / (x * x)));
-    let e_ratio = st.gamma_tilde_over_gamma_o * (st.gamma_tilde.relative_error() + st.gamma_tilde_o.relative_error());
+    let e_ratio = st.gamma_tilde_over_gamma_o
+        * (st.gamma_tilde.relative_error() + st.gamma_tilde_o.relative_error());
     (e_f, e_s, e_ratio)
 }

@@ -1,11 +1,11 @@
 //! `haff tables`: the D_RR, D_RS table of Eq. (15) over a grid of aspect ratios.
 
 use super::{format::sig, parse};
+use crate::HaffError;
 use crate::geometry::Rod;
 use crate::geometry::excluded::{RrSurface, RsSurface};
 use crate::theory::{Method, brackets, cooling};
 use crate::units::UNITS_STATEMENT;
-use crate::HaffError;
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -44,10 +44,22 @@ pub fn grid(lo: f64, hi: f64, points: u64) -> crate::Result<Vec<f64>> {
         return Err(HaffError::range("--xi-max", hi, "must be >= --xi-min"));
     }
     if points < 2 && hi > lo {
-        return Err(HaffError::range("--points", points, "must be >= 2 when --xi-max > --xi-min"));
+        return Err(HaffError::range(
+            "--points",
+            points,
+            "must be >= 2 when --xi-max > --xi-min",
+        ));
     }
     let n = points as usize;
-    Ok((0..n).map(|i| if n == 1 { lo } else { lo + (hi - lo) * i as f64 / (n - 1) as f64 }).collect())
+    Ok((0..n)
+        .map(|i| {
+            if n == 1 {
+                lo
+            } else {
+                lo + (hi - lo) * i as f64 / (n - 1) as f64
+            }
+        })
+        .collect())
 }
 
 /// The CSV text of the D table: `#` header lines (units, method, version), then one row
@@ -56,11 +68,24 @@ pub fn grid(lo: f64, hi: f64, points: u64) -> crate::Result<Vec<f64>> {
 pub fn d_table(grid: &[f64], tol: f64) -> crate::Result<String> {
     let m = Method::Quadrature { rel_tol: tol };
     let mut s = String::new();
-    let _ = writeln!(s, "# haff {} — D_RR and D_RS of Eq. (15), mean-field (Maxwellian, equipartition)", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(
+        s,
+        "# haff {} — D_RR and D_RS of Eq. (15), mean-field (Maxwellian, equipartition)",
+        env!("CARGO_PKG_VERSION")
+    );
     let _ = writeln!(s, "# units: {UNITS_STATEMENT}");
-    let _ = writeln!(s, "# method: D_RR nested double-exponential quadrature over the Steiner pieces (rel. tol {tol:e}); D_RS closed form (THEORY.md §5); errors are quadrature error estimates");
-    let _ = writeln!(s, "# a_rr, a_rs: orientation-averaged excluded areas; ratios are to <1>_SS = 4 pi d^2");
-    let _ = writeln!(s, "xi,d_rr [d^2],d_rr_err [d^2],d_rs [d^2],d_rs_err [d^2],d_rr_over_a_ss,d_rs_over_a_ss,a_rr [d^2],a_rs [d^2]");
+    let _ = writeln!(
+        s,
+        "# method: D_RR nested double-exponential quadrature over the Steiner pieces (rel. tol {tol:e}); D_RS closed form (THEORY.md §5); errors are quadrature error estimates"
+    );
+    let _ = writeln!(
+        s,
+        "# a_rr, a_rs: orientation-averaged excluded areas; ratios are to <1>_SS = 4 pi d^2"
+    );
+    let _ = writeln!(
+        s,
+        "xi,d_rr [d^2],d_rr_err [d^2],d_rs [d^2],d_rs_err [d^2],d_rr_over_a_ss,d_rs_over_a_ss,a_rr [d^2],a_rs [d^2]"
+    );
     let ss = brackets::ss();
     for &xi in grid {
         let rod = Rod::new(xi)?;

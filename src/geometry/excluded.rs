@@ -213,7 +213,11 @@ impl RrSurface {
                 let norm = cross.norm();
                 let nu = if norm > 0.0 { cross / norm } else { e1 };
                 let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
-                (lh * (2.0 * rng.random::<f64>() - 1.0), lh * (2.0 * rng.random::<f64>() - 1.0), nu * side)
+                (
+                    lh * (2.0 * rng.random::<f64>() - 1.0),
+                    lh * (2.0 * rng.random::<f64>() - 1.0),
+                    nu * side,
+                )
             }
             RrPiece::Edge => {
                 // Edge family j ∈ {1, 2} at sⱼ = ±L along the other rod's axis; n uniform on
@@ -226,28 +230,54 @@ impl RrSurface {
                 // (for |uⱼ × uₒ| below 1e-8 the in-plane direction is lost in round-off; the
                 // half-circles of the parallel limit are then any pair of opposite ones)
                 let perp = uj - uo * uj.dot(&uo);
-                let e = if perp.norm() > 1e-8 { perp } else { orthonormal_pair(&uo).0 };
+                let e = if perp.norm() > 1e-8 {
+                    perp
+                } else {
+                    orthonormal_pair(&uo).0
+                };
                 // re-orthogonalise so that n ⊥ uₒ holds to round-off
                 let e = (e - uo * e.dot(&uo)).normalize();
                 // s₁ = end on family 1 is "+" along u₁; on family 2, p = s₁u₁ − s₂u₂, so the
                 // outward direction at s₂ = end is −sign(end)·e
-                let out = if first { e * end.signum() } else { -e * end.signum() };
+                let out = if first {
+                    e * end.signum()
+                } else {
+                    -e * end.signum()
+                };
                 let nu = uo.cross(&out);
                 let t = PI * (rng.random::<f64>() - 0.5);
                 let n = (out * t.cos() + nu * t.sin()).normalize();
-                if first { (end, along, n) } else { (along, end, n) }
+                if first {
+                    (end, along, n)
+                } else {
+                    (along, end, n)
+                }
             }
             RrPiece::Vertex => {
                 // n uniform on the sphere; its normal cone fixes the vertex: s₁ = L sign(n·u₁),
                 // s₂ = −L sign(n·u₂)
                 let n = random_unit(rng);
-                (lh * sign_or_one(n.dot(&u1)), -lh * sign_or_one(n.dot(&u2)), n)
+                (
+                    lh * sign_or_one(n.dot(&u1)),
+                    -lh * sign_or_one(n.dot(&u2)),
+                    n,
+                )
             }
         };
         let centre2 = u1 * s1 - u2 * s2 + normal * two_r;
         let a1_sq = s1 * s1 * u1.cross(&normal).norm_squared();
         let a2_sq = s2 * s2 * u2.cross(&normal).norm_squared();
-        RrPoint { u1, u2, centre2, normal, s1, s2, a1_sq, a2_sq, piece }
+        RrPoint {
+            u1,
+            u2,
+            centre2,
+            normal,
+            s1,
+            s2,
+            a1_sq,
+            a2_sq,
+            piece,
+        }
     }
 }
 
@@ -305,7 +335,10 @@ impl RsSurface {
             RsPiece::Cylinder => {
                 let (e1, e2) = orthonormal_pair(&u);
                 let phi = 2.0 * PI * rng.random::<f64>();
-                (lh * (2.0 * rng.random::<f64>() - 1.0), e1 * phi.cos() + e2 * phi.sin())
+                (
+                    lh * (2.0 * rng.random::<f64>() - 1.0),
+                    e1 * phi.cos() + e2 * phi.sin(),
+                )
             }
             RsPiece::Cap => {
                 let n = random_unit(rng);
@@ -314,7 +347,14 @@ impl RsSurface {
         };
         let centre2 = u * s + normal * rr;
         let a1_sq = s * s * u.cross(&normal).norm_squared();
-        RsPoint { u, centre2, normal, s, a1_sq, piece }
+        RsPoint {
+            u,
+            centre2,
+            normal,
+            s,
+            a1_sq,
+            piece,
+        }
     }
 }
 
@@ -328,7 +368,11 @@ pub fn random_unit<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
 
 /// Two unit vectors completing `u` to a right-handed orthonormal frame.
 pub fn orthonormal_pair(u: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if u.x.abs() < 0.6 { Vector3::x() } else { Vector3::y() };
+    let helper = if u.x.abs() < 0.6 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let e1 = u.cross(&helper).normalize();
     let e2 = u.cross(&e1);
     (e1, e2)

@@ -28,11 +28,20 @@ impl Rod {
     /// Errors unless `xi` is finite and `xi ≥ 1` (flag `--xi`).
     pub fn new(xi: f64) -> Result<Self> {
         if !xi.is_finite() || xi < 1.0 {
-            return Err(HaffError::range("--xi", xi, "the aspect ratio must be a finite number >= 1"));
+            return Err(HaffError::range(
+                "--xi",
+                xi,
+                "the aspect ratio must be a finite number >= 1",
+            ));
         }
         let radius = (1.0 / (12.0 * xi - 4.0)).cbrt();
         let length = 2.0 * radius * (xi - 1.0);
-        Ok(Rod { xi, radius, length, inertia: perpendicular_inertia(radius, length) })
+        Ok(Rod {
+            xi,
+            radius,
+            length,
+            inertia: perpendicular_inertia(radius, length),
+        })
     }
 
     /// Half the cylinder length, `L = l/2` (units of `d`).

@@ -30,7 +30,9 @@ impl Method {
     pub fn name(&self) -> String {
         match self {
             Method::Quadrature { .. } => "quadrature".into(),
-            Method::Sampling { sampler, .. } => format!("sampling:{}", format!("{sampler:?}").to_lowercase()),
+            Method::Sampling { sampler, .. } => {
+                format!("sampling:{}", format!("{sampler:?}").to_lowercase())
+            }
         }
     }
 }
@@ -39,7 +41,11 @@ impl Method {
 pub fn rr<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, method: Method) -> Estimate {
     match method {
         Method::Quadrature { rel_tol } => reference::bracket_rr(rod, phi, rel_tol),
-        Method::Sampling { sampler, samples, seed } => sampling::bracket_rr(rod, phi, samples, seed, sampler),
+        Method::Sampling {
+            sampler,
+            samples,
+            seed,
+        } => sampling::bracket_rr(rod, phi, samples, seed, sampler),
     }
 }
 
@@ -47,7 +53,11 @@ pub fn rr<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, method: Method) -> Estima
 pub fn rs<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, method: Method) -> Estimate {
     match method {
         Method::Quadrature { rel_tol } => reference::bracket_rs(rod, phi, rel_tol),
-        Method::Sampling { sampler, samples, seed } => sampling::bracket_rs(rod, phi, samples, seed, sampler),
+        Method::Sampling {
+            sampler,
+            samples,
+            seed,
+        } => sampling::bracket_rs(rod, phi, samples, seed, sampler),
     }
 }
 

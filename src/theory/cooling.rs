@@ -22,14 +22,22 @@ pub struct Temperatures {
 impl Temperatures {
     /// Equipartition at unit translational temperature: `T_S = T_R = 1`, `θ = 2/3` (Eq. 13).
     pub fn equipartition() -> Self {
-        Temperatures { t_s: 1.0, t_r: 1.0, theta: 2.0 / 3.0 }
+        Temperatures {
+            t_s: 1.0,
+            t_r: 1.0,
+            theta: 2.0 / 3.0,
+        }
     }
 
     /// Checked constructor: every temperature finite and `> 0` (flags `--t-s`, `--t-r`, `--theta`).
     pub fn new(t_s: f64, t_r: f64, theta: f64) -> Result<Self> {
         for (flag, v) in [("--t-s", t_s), ("--t-r", t_r), ("--theta", theta)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(HaffError::range(flag, v, "temperatures must be finite and > 0"));
+                return Err(HaffError::range(
+                    flag,
+                    v,
+                    "temperatures must be finite and > 0",
+                ));
             }
         }
         Ok(Temperatures { t_s, t_r, theta })
@@ -46,7 +54,11 @@ pub fn check_beta(beta: f64) -> Result<f64> {
     if (0.0..=1.0).contains(&beta) {
         Ok(beta)
     } else {
-        Err(HaffError::range("--beta", beta, "the rod fraction must be in [0, 1]"))
+        Err(HaffError::range(
+            "--beta",
+            beta,
+            "the rod fraction must be in [0, 1]",
+        ))
     }
 }
 
@@ -103,7 +115,12 @@ pub struct GammaResult {
 ///
 /// Errors of the brackets are combined in quadrature for sampling (independent streams)
 /// and linearly for quadrature (error bounds).
-pub fn gamma_tilde(rod: &Rod, beta: f64, temps: &Temperatures, method: Method) -> Result<GammaResult> {
+pub fn gamma_tilde(
+    rod: &Rod,
+    beta: f64,
+    temps: &Temperatures,
+    method: Method,
+) -> Result<GammaResult> {
     check_beta(beta)?;
     let b_rr = brackets::rr(rod, phi_rr(rod, temps), method);
     let b_rs = brackets::rs(rod, phi_rs(rod, temps), method);
@@ -114,7 +131,15 @@ pub fn gamma_tilde(rod: &Rod, beta: f64, temps: &Temperatures, method: Method) -
     let value = w_rr * b_rr.value + w_rs * b_rs.value + w_ss * b_ss;
     let gamma = Estimate::new(value, combine(method, w_rr * b_rr.error, w_rs * b_rs.error));
     let g_o = gamma_tilde_o(beta, d_rr, d_rs, method);
-    Ok(GammaResult { gamma_tilde: gamma, bracket_rr: b_rr, bracket_rs: b_rs, bracket_ss: b_ss, d_rr, d_rs, gamma_tilde_o: g_o })
+    Ok(GammaResult {
+        gamma_tilde: gamma,
+        bracket_rr: b_rr,
+        bracket_rs: b_rs,
+        bracket_ss: b_ss,
+        d_rr,
+        d_rs,
+        gamma_tilde_o: g_o,
+    })
 }
 
 fn combine(method: Method, a: f64, b: f64) -> f64 {
@@ -134,7 +159,10 @@ pub fn d_rr(rod: &Rod, method: Method) -> Estimate {
 /// ([`reference::d_rs_closed_form`]) for quadrature, the sampler otherwise.
 pub fn d_rs(rod: &Rod, method: Method) -> Estimate {
     match method {
-        Method::Quadrature { .. } => Estimate::new(reference::d_rs_closed_form(rod), 4.0 * f64::EPSILON * reference::d_rs_closed_form(rod)),
+        Method::Quadrature { .. } => Estimate::new(
+            reference::d_rs_closed_form(rod),
+            4.0 * f64::EPSILON * reference::d_rs_closed_form(rod),
+        ),
         Method::Sampling { .. } => {
             let k = rod.k();
             brackets::rs(rod, move |x| (1.0 + k * x).sqrt(), method)
@@ -145,8 +173,15 @@ pub fn d_rs(rod: &Rod, method: Method) -> Estimate {
 /// `Γ̃_o = [β² D_RR + 2β(1−β) D_RS + (1−β)² ⟨1⟩_SS] / (√π (2β+3)^{3/2})` (Eq. 15), units `d²`.
 pub fn gamma_tilde_o(beta: f64, d_rr: Estimate, d_rs: Estimate, method: Method) -> Estimate {
     let den = SQRT_PI * (2.0 * beta + 3.0).powf(1.5);
-    let value = (beta * beta * d_rr.value + 2.0 * beta * (1.0 - beta) * d_rs.value + (1.0 - beta).powi(2) * brackets::ss()) / den;
-    let err = combine(method, beta * beta * d_rr.error, 2.0 * beta * (1.0 - beta) * d_rs.error) / den;
+    let value = (beta * beta * d_rr.value
+        + 2.0 * beta * (1.0 - beta) * d_rs.value
+        + (1.0 - beta).powi(2) * brackets::ss())
+        / den;
+    let err = combine(
+        method,
+        beta * beta * d_rr.error,
+        2.0 * beta * (1.0 - beta) * d_rs.error,
+    ) / den;
     Estimate::new(value, err)
 }
 
@@ -166,6 +201,10 @@ pub fn check_alpha(alpha: f64) -> Result<f64> {
     if (0.0..=1.0).contains(&alpha) {
         Ok(alpha)
     } else {
-        Err(HaffError::range("--alpha", alpha, "the restitution coefficient must be in [0, 1]"))
+        Err(HaffError::range(
+            "--alpha",
+            alpha,
+            "the restitution coefficient must be in [0, 1]",
+        ))
     }
 }

@@ -28,6 +28,9 @@ impl Estimate {
 
     /// `c · self`.
     pub fn scale(self, c: f64) -> Self {
-        Estimate { value: c * self.value, error: c.abs() * self.error }
+        Estimate {
+            value: c * self.value,
+            error: c.abs() * self.error,
+        }
     }
 }

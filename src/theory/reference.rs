@@ -28,7 +28,10 @@ pub fn integrate_unit_square<G: Fn(f64, f64) -> f64>(g: G, tol: f64) -> Estimate
         1.0,
         0.5 * tol,
     );
-    Estimate::new(outer.integral, outer.error_estimate + inner_err.get() + ROUNDOFF * outer.integral.abs())
+    Estimate::new(
+        outer.integral,
+        outer.error_estimate + inner_err.get() + ROUNDOFF * outer.integral.abs(),
+    )
 }
 
 /// Relative round-off floor of the `quadrature` crate's double-exponential rule, which its
@@ -48,7 +51,10 @@ pub fn integrate_unit_interval<G: Fn(f64) -> f64>(g: G, tol: f64) -> Estimate {
 pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RrSurface::new(*rod);
     // the integrand's scale: Φ is monotone in X on [0, 2L²] for every integrand of Eq. (12)
-    let scale = phi(0.0).abs().max(phi(2.0 * rod.half_length().powi(2)).abs()).max(1e-300);
+    let scale = phi(0.0)
+        .abs()
+        .max(phi(2.0 * rod.half_length().powi(2)).abs())
+        .max(1e-300);
     let mut total = Estimate::exact(0.0);
     for piece in RrPiece::ALL {
         let area = surf.piece_area(piece);
@@ -65,7 +71,10 @@ pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimat
 /// `⟨Φ⟩_RS = 2π R l ∫₀¹ Φ(λ w²) dw + 4π R² ∫₀¹ Φ(λ(1 − w²)) dw` (THEORY.md §4).
 pub fn bracket_rs<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RsSurface::new(*rod);
-    let scale = phi(0.0).abs().max(phi(rod.half_length().powi(2)).abs()).max(1e-300);
+    let scale = phi(0.0)
+        .abs()
+        .max(phi(rod.half_length().powi(2)).abs())
+        .max(1e-300);
     let mut total = Estimate::exact(0.0);
     for piece in RsPiece::ALL {
         let area = surf.piece_area(piece);
@@ -91,7 +100,11 @@ pub fn d_rs_closed_form(rod: &Rod) -> f64 {
     let cyl = 0.5 * (lh * (1.0 + k * lh * lh).sqrt() + (sk * lh).asinh() / sk);
     let a = k * lh * lh;
     // atan(√A)/√A → 1 as A → 0 without cancellation
-    let ratio = if a > 0.0 { a.sqrt().atan() / a.sqrt() } else { 1.0 };
+    let ratio = if a > 0.0 {
+        a.sqrt().atan() / a.sqrt()
+    } else {
+        1.0
+    };
     let cap = 0.5 + 0.5 * (1.0 + a) * ratio;
     4.0 * PI * rr * cyl + 4.0 * PI * rr * rr * cap
 }

@@ -19,8 +19,8 @@
 use super::Estimate;
 use crate::geometry::Rod;
 use crate::geometry::excluded::{RrPiece, RrSurface, RsPiece, RsSurface};
-use rand::SeedableRng;
 use rand::Rng;
+use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
@@ -53,7 +53,9 @@ enum Tag {
 /// A reproducible random stream for work item `item` of bracket `tag`.
 fn stream(seed: u64, tag: Tag, item: u64) -> Xoshiro256PlusPlus {
     // SplitMix64 finaliser over the three words: distinct items get unrelated seeds.
-    let mut z = seed ^ (tag as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ item.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let mut z = seed
+        ^ (tag as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ item.wrapping_mul(0xD1B5_4A32_D192_ED03);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     Xoshiro256PlusPlus::seed_from_u64(z ^ (z >> 31))
@@ -75,7 +77,11 @@ impl Moments {
         self.sum_sq += x * x;
     }
     fn merge(self, o: Moments) -> Moments {
-        Moments { n: self.n + o.n, sum: self.sum + o.sum, sum_sq: self.sum_sq + o.sum_sq }
+        Moments {
+            n: self.n + o.n,
+            sum: self.sum + o.sum,
+            sum_sq: self.sum_sq + o.sum_sq,
+        }
     }
     /// Mean and standard error of the mean, with the round-off floor of the sums.
     fn mean_and_se(&self) -> (f64, f64) {
@@ -86,7 +92,12 @@ impl Moments {
 }
 
 /// Run `n` samples in chunks of [`CHUNK`] in parallel, reducing in chunk order.
-fn iid<S: Fn(&mut Xoshiro256PlusPlus) -> f64 + Sync>(n: u64, seed: u64, tag: Tag, draw: S) -> Moments {
+fn iid<S: Fn(&mut Xoshiro256PlusPlus) -> f64 + Sync>(
+    n: u64,
+    seed: u64,
+    tag: Tag,
+    draw: S,
+) -> Moments {
     let chunks = n.div_ceil(CHUNK);
     let parts: Vec<Moments> = (0..chunks)
         .into_par_iter()
@@ -104,7 +115,13 @@ fn iid<S: Fn(&mut Xoshiro256PlusPlus) -> f64 + Sync>(n: u64, seed: u64, tag: Tag
 }
 
 /// `⟨Φ⟩_RR` from `n` samples (THEORY.md §4), units of `d²` times those of `Φ`.
-pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64, sampler: Sampler) -> Estimate {
+pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(
+    rod: &Rod,
+    phi: F,
+    n: u64,
+    seed: u64,
+    sampler: Sampler,
+) -> Estimate {
     let surf = RrSurface::new(*rod);
     match sampler {
         Sampler::Importance => {
@@ -141,7 +158,13 @@ pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64
 }
 
 /// `⟨Φ⟩_RS` from `n` samples (THEORY.md §4).
-pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64, sampler: Sampler) -> Estimate {
+pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(
+    rod: &Rod,
+    phi: F,
+    n: u64,
+    seed: u64,
+    sampler: Sampler,
+) -> Estimate {
     let surf = RsSurface::new(*rod);
     match sampler {
         Sampler::Importance => {
@@ -163,7 +186,8 @@ pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, n: u64, seed: u64
             let pieces: Vec<(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)> = RsPiece::ALL
                 .iter()
                 .map(|&piece| {
-                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> = Box::new(move |w, _| phi(surf.lever(piece, w)));
+                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> =
+                        Box::new(move |w, _| phi(surf.lever(piece, w)));
                     (surf.piece_area(piece), g)
                 })
                 .collect();
@@ -192,10 +216,20 @@ fn tent(x: f64) -> f64 {
 /// `n / (R · pieces)` points per replicate (a Fibonacci lattice in 2-D, equispaced in 1-D),
 /// every replicate shifts all lattices by its own uniform random vector; the replicates
 /// are independent and unbiased, so their spread gives an honest standard error.
-fn lattice(pieces: &[(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)], n: u64, seed: u64, tag: Tag, dim: usize) -> Estimate {
+fn lattice(
+    pieces: &[(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)],
+    n: u64,
+    seed: u64,
+    tag: Tag,
+    dim: usize,
+) -> Estimate {
     let active: Vec<_> = pieces.iter().filter(|(a, _)| *a > 0.0).collect();
     let per_piece = (n / (REPLICATES * active.len() as u64)).max(2);
-    let (m, stride) = if dim == 2 { fibonacci_at_most(per_piece) } else { (per_piece, 1) };
+    let (m, stride) = if dim == 2 {
+        fibonacci_at_most(per_piece)
+    } else {
+        (per_piece, 1)
+    };
     let inv = 1.0 / m as f64;
     let reps: Vec<f64> = (0..REPLICATES)
         .into_par_iter()
@@ -219,7 +253,12 @@ fn lattice(pieces: &[(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)], n: u64, s
     let r = REPLICATES as f64;
     let mean = reps.iter().sum::<f64>() / r;
     let var = reps.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (r - 1.0);
-    Estimate::new(mean, (var / r).sqrt().hypot(roundoff((m * REPLICATES) as f64, mean)))
+    Estimate::new(
+        mean,
+        (var / r)
+            .sqrt()
+            .hypot(roundoff((m * REPLICATES) as f64, mean)),
+    )
 }
 
 /// Round-off floor of a mean of `n` f64 terms, `√n · ε · |mean|` (random-walk accumulation):
