@@ -267,10 +267,9 @@ pub fn write(fig: &Figure, path: &Path) -> Result<()> {
     crate::io::write_atomic(path, svg.as_bytes())
 }
 
-/// Fig. 6: the Haff collapse. `curves` are `(label, [(τ, T/T(0))])`, one per scene; the
-/// reference `(1 + τ)^{−2}` (Eq. 4) is added over the range of τ. Log–log.
-pub fn collapse(path: &Path, curves: &[Curve]) -> Result<()> {
-    let mut series: Vec<Series> = curves
+/// One solid line per curve, in palette order.
+fn line_series(curves: &[Curve]) -> Vec<Series> {
+    curves
         .iter()
         .enumerate()
         .map(|(i, (l, p))| Series {
@@ -279,7 +278,13 @@ pub fn collapse(path: &Path, curves: &[Curve]) -> Result<()> {
             style: Style::Line,
             color: i,
         })
-        .collect();
+        .collect()
+}
+
+/// Fig. 6: the Haff collapse. `curves` are `(label, [(τ, T/T(0))])`, one per scene; the
+/// reference `(1 + τ)^{−2}` (Eq. 4) is added over the range of τ. Log–log.
+pub fn collapse(path: &Path, curves: &[Curve]) -> Result<()> {
+    let mut series = line_series(curves);
     let tmax = curves
         .iter()
         .flat_map(|c| c.1.iter().map(|p| p.0))
@@ -326,16 +331,7 @@ pub fn ratios(
     levels: &[(String, f64)],
     theory: &[Curve],
 ) -> Result<()> {
-    let mut series: Vec<Series> = runs
-        .iter()
-        .enumerate()
-        .map(|(i, (l, p))| Series {
-            label: l.clone(),
-            points: p.clone(),
-            style: Style::Line,
-            color: i,
-        })
-        .collect();
+    let mut series = line_series(runs);
     let ts = runs
         .iter()
         .flat_map(|c| c.1.iter().map(|p| p.0))

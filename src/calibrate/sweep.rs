@@ -499,8 +499,8 @@ pub fn calibrate(
                 };
                 let gamma_eq12 = temps
                     .and_then(|(a, b, c)| Temperatures::new(a, b, c).ok())
-                    .and_then(|t| cooling::gamma_tilde(&rod, beta, &t, q).ok())
-                    .map(|g| g.gamma_tilde.value);
+                    .and_then(|t| cooling::gamma_tilde_eq12(&rod, beta, &t, q).ok())
+                    .map(|g| g.value);
                 let homogeneous_end = runs
                     .iter()
                     .map(|r| r.analysis.end.time)

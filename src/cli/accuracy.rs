@@ -55,9 +55,7 @@ impl Target {
                     t_r: 0.8,
                     theta: 0.4,
                 };
-                cooling::gamma_tilde(&rod, 0.5, &t, method)
-                    .expect("β = 0.5 is valid")
-                    .gamma_tilde
+                cooling::gamma_tilde_eq12(&rod, 0.5, &t, method).expect("β = 0.5 is valid")
             }
         }
     }

@@ -121,25 +121,45 @@ pub fn gamma_tilde(
     temps: &Temperatures,
     method: Method,
 ) -> Result<GammaResult> {
-    check_beta(beta)?;
-    let b_rr = brackets::rr(rod, phi_rr(rod, temps), method);
-    let b_rs = brackets::rs(rod, phi_rs(rod, temps), method);
-    let b_ss = brackets::ss();
+    let (gamma, b_rr, b_rs) = eq12(rod, beta, temps, method)?;
     let d_rr = d_rr(rod, method);
     let d_rs = d_rs(rod, method);
-    let [w_rr, w_rs, w_ss] = bracket_weights(beta, temps);
-    let value = w_rr * b_rr.value + w_rs * b_rs.value + w_ss * b_ss;
-    let gamma = Estimate::new(value, combine(method, w_rr * b_rr.error, w_rs * b_rs.error));
-    let g_o = gamma_tilde_o(beta, d_rr, d_rs, method);
     Ok(GammaResult {
         gamma_tilde: gamma,
         bracket_rr: b_rr,
         bracket_rs: b_rs,
-        bracket_ss: b_ss,
+        bracket_ss: brackets::ss(),
         d_rr,
         d_rs,
-        gamma_tilde_o: g_o,
+        gamma_tilde_o: gamma_tilde_o(beta, d_rr, d_rs, method),
     })
+}
+
+/// `Γ̃` of Eq. (12) alone (units `d²`), for callers that need neither `D_RR`, `D_RS` nor
+/// `Γ̃_o`: the two brackets of [`gamma_tilde`] without the two equipartition brackets.
+pub fn gamma_tilde_eq12(
+    rod: &Rod,
+    beta: f64,
+    temps: &Temperatures,
+    method: Method,
+) -> Result<Estimate> {
+    Ok(eq12(rod, beta, temps, method)?.0)
+}
+
+/// `(Γ̃, ⟨Φ_RR⟩, ⟨Φ_RS⟩)` of Eq. (12).
+fn eq12(
+    rod: &Rod,
+    beta: f64,
+    temps: &Temperatures,
+    method: Method,
+) -> Result<(Estimate, Estimate, Estimate)> {
+    check_beta(beta)?;
+    let b_rr = brackets::rr(rod, phi_rr(rod, temps), method);
+    let b_rs = brackets::rs(rod, phi_rs(rod, temps), method);
+    let [w_rr, w_rs, w_ss] = bracket_weights(beta, temps);
+    let value = w_rr * b_rr.value + w_rs * b_rs.value + w_ss * brackets::ss();
+    let gamma = Estimate::new(value, combine(method, w_rr * b_rr.error, w_rs * b_rs.error));
+    Ok((gamma, b_rr, b_rs))
 }
 
 fn combine(method: Method, a: f64, b: f64) -> f64 {

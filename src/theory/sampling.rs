@@ -37,6 +37,11 @@ pub enum Sampler {
     Naive,
 }
 
+/// An integrand over a piece's reduced coordinates `(w₁, w₂) ∈ [0, 1]²`.
+type Integrand<'a> = Box<dyn Fn(f64, f64) -> f64 + Sync + 'a>;
+/// A surface piece for the lattice estimator: its area and its integrand.
+type Piece<'a> = (f64, Integrand<'a>);
+
 /// Samples per work item of the i.i.d. estimators.
 const CHUNK: u64 = 4096;
 /// Independent random shifts of the lattice estimator.
@@ -83,6 +88,12 @@ impl Moments {
             sum_sq: self.sum_sq + o.sum_sq,
         }
     }
+    /// The mean with its standard error.
+    fn estimate(&self) -> Estimate {
+        let (mean, se) = self.mean_and_se();
+        Estimate::new(mean, se)
+    }
+
     /// Mean and standard error of the mean, with the round-off floor of the sums.
     fn mean_and_se(&self) -> (f64, f64) {
         let mean = self.sum / self.n;
@@ -129,8 +140,7 @@ pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(
                 let p = surf.sample(rng);
                 phi(p.a1_sq + p.a2_sq)
             });
-            let (mean, se) = m.mean_and_se();
-            Estimate::new(mean, se).scale(surf.area())
+            m.estimate().scale(surf.area())
         }
         Sampler::Naive => {
             let m = iid(n, seed, Tag::Rr, |rng| {
@@ -139,15 +149,14 @@ pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(
                 let p = surf.sample_on(piece, c, rng);
                 3.0 * surf.piece_area_at(piece, c) * phi(p.a1_sq + p.a2_sq)
             });
-            let (mean, se) = m.mean_and_se();
-            Estimate::new(mean, se)
+            m.estimate()
         }
         Sampler::Lattice => {
             let phi = &phi;
-            let pieces: Vec<(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)> = RrPiece::ALL
+            let pieces: Vec<Piece<'_>> = RrPiece::ALL
                 .iter()
                 .map(|&piece| {
-                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> =
+                    let g: Integrand<'_> =
                         Box::new(move |w1, w2| phi(surf.lever_sum(piece, w1, w2)));
                     (surf.piece_area(piece), g)
                 })
@@ -169,8 +178,7 @@ pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(
     match sampler {
         Sampler::Importance => {
             let m = iid(n, seed, Tag::Rs, |rng| phi(surf.sample(rng).a1_sq));
-            let (mean, se) = m.mean_and_se();
-            Estimate::new(mean, se).scale(surf.area())
+            m.estimate().scale(surf.area())
         }
         Sampler::Naive => {
             let m = iid(n, seed, Tag::Rs, |rng| {
@@ -178,16 +186,14 @@ pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(
                 let p = surf.sample_on(piece, rng);
                 2.0 * surf.piece_area(piece) * phi(p.a1_sq)
             });
-            let (mean, se) = m.mean_and_se();
-            Estimate::new(mean, se)
+            m.estimate()
         }
         Sampler::Lattice => {
             let phi = &phi;
-            let pieces: Vec<(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)> = RsPiece::ALL
+            let pieces: Vec<Piece<'_>> = RsPiece::ALL
                 .iter()
                 .map(|&piece| {
-                    let g: Box<dyn Fn(f64, f64) -> f64 + Sync + '_> =
-                        Box::new(move |w, _| phi(surf.lever(piece, w)));
+                    let g: Integrand<'_> = Box::new(move |w, _| phi(surf.lever(piece, w)));
                     (surf.piece_area(piece), g)
                 })
                 .collect();
@@ -216,13 +222,7 @@ fn tent(x: f64) -> f64 {
 /// `n / (R · pieces)` points per replicate (a Fibonacci lattice in 2-D, equispaced in 1-D),
 /// every replicate shifts all lattices by its own uniform random vector; the replicates
 /// are independent and unbiased, so their spread gives an honest standard error.
-fn lattice(
-    pieces: &[(f64, Box<dyn Fn(f64, f64) -> f64 + Sync + '_>)],
-    n: u64,
-    seed: u64,
-    tag: Tag,
-    dim: usize,
-) -> Estimate {
+fn lattice(pieces: &[Piece<'_>], n: u64, seed: u64, tag: Tag, dim: usize) -> Estimate {
     let active: Vec<_> = pieces.iter().filter(|(a, _)| *a > 0.0).collect();
     let per_piece = (n / (REPLICATES * active.len() as u64)).max(2);
     let (m, stride) = if dim == 2 {

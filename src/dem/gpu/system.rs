@@ -58,6 +58,19 @@ pub struct GpuSystem {
     software: bool,
 }
 
+/// Rebuild the cell list on the GPU and evaluate the forces of the current positions: the
+/// middle of every step, and all of a refresh after an upload.
+const CELLS_AND_FORCES: [Kernel; 8] = [
+    Kernel::CellClear,
+    Kernel::CellCount,
+    Kernel::CellScan,
+    Kernel::CellScanBlocks,
+    Kernel::CellScanAdd,
+    Kernel::CellScatter,
+    Kernel::CellSort,
+    Kernel::Forces,
+];
+
 impl GpuSystem {
     /// Sets up the first Vulkan adapter (a real GPU when there is one, else Mesa's
     /// software driver), compiles the kernels, uploads `state` and evaluates its forces.
@@ -236,22 +249,14 @@ impl GpuSystem {
 
     /// Advances `n_steps` velocity-Verlet steps (model contract of [`crate::dem`]).
     pub fn step(&mut self, n_steps: u32) {
-        const STEP: [Kernel; 10] = [
-            Kernel::KickDrift,
-            Kernel::CellClear,
-            Kernel::CellCount,
-            Kernel::CellScan,
-            Kernel::CellScanBlocks,
-            Kernel::CellScanAdd,
-            Kernel::CellScatter,
-            Kernel::CellSort,
-            Kernel::Forces,
-            Kernel::Kick,
-        ];
+        let one: Vec<Kernel> = std::iter::once(Kernel::KickDrift)
+            .chain(CELLS_AND_FORCES)
+            .chain(std::iter::once(Kernel::Kick))
+            .collect();
         let mut left = n_steps;
         while left > 0 {
             let now = left.min(STEPS_PER_SUBMIT);
-            let seq: Vec<Kernel> = (0..now).flat_map(|_| STEP).collect();
+            let seq: Vec<Kernel> = (0..now).flat_map(|_| one.iter().copied()).collect();
             self.run_kernels(&seq);
             left -= now;
         }
@@ -304,6 +309,7 @@ impl GpuSystem {
             self.queue
                 .write_buffer(&self.buffers.storage[s], 0, bytemuck::cast_slice(d))
         };
+        // centres are fixed-point u32, the other buffers f32
         self.queue.write_buffer(
             &self.buffers.storage[slot::POS],
             0,
@@ -319,16 +325,7 @@ impl GpuSystem {
 
     /// Rebuilds the cell list and evaluates the forces of the current positions.
     fn refresh_forces(&mut self) {
-        self.run_kernels(&[
-            Kernel::CellClear,
-            Kernel::CellCount,
-            Kernel::CellScan,
-            Kernel::CellScanBlocks,
-            Kernel::CellScanAdd,
-            Kernel::CellScatter,
-            Kernel::CellSort,
-            Kernel::Forces,
-        ]);
+        self.run_kernels(&CELLS_AND_FORCES);
     }
 
     /// Runs the given kernels in order, in one compute pass and one submission, and waits.
