@@ -29,6 +29,17 @@ pub fn num(x: f64) -> String {
     cell(Some(x))
 }
 
+/// A count as a cell: an integer (`16`, never `1.6e1`); empty when `None`, not finite or
+/// not a whole number below 2^53.
+pub fn integer(x: Option<f64>) -> String {
+    match x {
+        Some(v) if v.is_finite() && v.fract() == 0.0 && v.abs() < 9.007_199_254_740_992e15 => {
+            format!("{}", v as i64)
+        }
+        _ => String::new(),
+    }
+}
+
 /// A measured value as a cell, rounded to the decimal place of its error's second
 /// significant digit (so every printed digit is meaningful); empty when `None`.
 pub fn measured(x: Option<f64>, err: Option<f64>) -> String {

@@ -6,7 +6,7 @@
 //! |---|---|
 //! | mass | the particle mass `m` (spheres and rods have the same mass) |
 //! | length | the diameter `d = 2σ` of the sphere whose volume equals a rod's |
-//! | temperature | `m ⟨u²⟩` — twice the kinetic energy per particle (THEORY.md §2), in the unit fixed by the caller (the DEM sets `T(0) = 1`) |
+//! | temperature | `m ⟨u²⟩` — twice the kinetic energy per particle (THEORY.md §2), so `T = 3 k_B T_K` for translation (`θ = 2 k_B T_rot`), in the unit fixed by the caller (the DEM sets `T(0) = 1`) |
 //! | time | `d √(m / T(0))` in the DEM; the calculator's rates are per `n d² √(T/m)` |
 //! | number density `n` | `d⁻³` |
 //!
@@ -28,7 +28,15 @@ pub const PARTICLE_VOLUME: f64 =
 
 /// Human-readable statement of the units, written into every table header and JSON output.
 pub const UNITS_STATEMENT: &str = "reduced units: particle mass m = 1, length d = equal-volume sphere diameter = 1; \
-     areas and brackets in d^2; Gamma~ in d^2; temperatures are twice the kinetic energy per particle";
+     areas and brackets in d^2; Gamma~ in d^2; temperatures are twice the kinetic energy per particle: \
+     T_S, T_R = m<u^2> = 3 k_B T (3 x LAMMPS compute temp), theta = I<omega^2> = 2 k_B T_rot, \
+     T = (1-beta) T_S + beta (T_R + theta)";
+
+/// The temperature convention for `--help` texts: haff's `T` is `3 k_B T`.
+pub const TEMPERATURE_CONVENTION: &str = "Temperatures are twice the kinetic energy per particle \
+     (THEORY.md §2): T_S, T_R = m⟨u²⟩ = 3 k_B T (three times what LAMMPS `compute temp` reports), \
+     θ = I⟨ω²⟩ = 2 k_B T_rot (two rotations), mixture T = (1−β)T_S + β(T_R + θ). \
+     Speeds therefore scale as √(T/m) = √3 × √(k_B T/m).";
 
 /// √π, used by the Maxwellian prefactors.
 pub const SQRT_PI: f64 = 1.772_453_850_905_516;

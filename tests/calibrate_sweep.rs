@@ -96,7 +96,31 @@ fn quick_sweep_writes_tables_and_figures() {
         fit.columns.iter().any(|c| c == "d_rs_fit [d^2]"),
         "units in brackets"
     );
-    // per (ξ, α): one 'all' row and one per β
+    // pandas-clean (issue 12): every cell of d_rs_fit.csv is a number or empty (pooled rows
+    // have pooled = 1 and an empty beta), counts are integers
+    let pooled = fit
+        .column("pooled")
+        .expect("d_rs_fit.csv has a pooled column");
+    for row in &fit.rows {
+        for (c, v) in fit.columns.iter().zip(row) {
+            assert!(
+                v.is_empty() || v.parse::<f64>().is_ok(),
+                "{c} = '{v}' is not a number"
+            );
+        }
+        for c in ["seeds", "points", "pooled"] {
+            let v = &row[fit.column(c).unwrap()];
+            assert!(
+                v.is_empty() || v.parse::<u64>().is_ok(),
+                "{c} = '{v}' is not an integer"
+            );
+        }
+        assert_eq!(
+            row[pooled] == "1",
+            row[fit.column("beta").unwrap()].is_empty()
+        );
+    }
+    // per (ξ, α): one pooled row and one per β
     assert_eq!(
         fit.rows.len(),
         grid.xi.len() * grid.alpha.len() * (1 + grid.beta.len())

@@ -61,7 +61,28 @@ fn short_run_writes_timeseries_and_run_json() {
         "cpu",
     ]);
     assert_eq!(code, 0, "{err}");
-    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let raw = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let csv = raw.clone();
+    // provenance first: program, commit, seed, scene (issue 12), then the units
+    let comments: Vec<&str> = csv.lines().take_while(|l| l.starts_with('#')).collect();
+    assert!(comments[0].starts_with(&format!("# haff {} (commit ", env!("CARGO_PKG_VERSION"))));
+    assert!(
+        comments.iter().any(|c| c.starts_with("# seed: ")),
+        "{comments:?}"
+    );
+    assert!(
+        comments.iter().any(|c| c.starts_with("# scene: {")),
+        "{comments:?}"
+    );
+    assert!(
+        comments.iter().any(|c| c.contains("3 k_B T")),
+        "{comments:?}"
+    );
+    let csv: String = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let first: Vec<&str> = header
         .iter()
@@ -98,7 +119,7 @@ fn short_run_writes_timeseries_and_run_json() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(
         std::fs::read_to_string(out.join("timeseries.csv")).unwrap(),
-        csv
+        raw
     );
     assert!(json["backend_work"]["steps"].as_u64().unwrap() > 0);
 }

@@ -50,7 +50,10 @@ fn too_fast_a_collision_stops_the_run_and_keeps_the_files() {
             .starts_with("stopped: an overlap")
     );
     let csv = std::fs::read_to_string(dir.path().join("timeseries.csv")).unwrap();
-    assert!(csv.lines().count() >= 2, "the t = 0 row is kept");
+    assert!(
+        csv.lines().filter(|l| !l.starts_with('#')).count() >= 2,
+        "the t = 0 row is kept"
+    );
 }
 
 #[test]

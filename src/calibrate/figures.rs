@@ -32,7 +32,8 @@ pub struct FitPoint {
     pub chi: f64,
 }
 
-/// The `beta = all` rows of a `d_rs_fit.csv` table.
+/// The pooled rows (the fit over every β: `pooled = 1`, or `beta = all` in tables written
+/// before that column existed) of a `d_rs_fit.csv` table.
 pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
     let col = |name: &str| {
         t.numbers(name)
@@ -50,9 +51,14 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
     let b = t
         .column("beta")
         .context("d_rs_fit table has no column 'beta'")?;
+    let pooled = t.column("pooled");
     let mut v = Vec::new();
     for i in 0..t.rows.len() {
-        if t.rows[i][b] == "all" {
+        let is_pooled = match pooled {
+            Some(p) => t.rows[i][p] == "1",
+            None => t.rows[i][b] == "all",
+        };
+        if is_pooled {
             let need = |x: Option<f64>, what: &str| {
                 x.with_context(|| format!("d_rs_fit row {}: no {what}", i + 1))
             };

@@ -319,8 +319,16 @@ fn stream_seed(s: &SceneSpec) -> u64 {
 impl SceneRunner for MeanFieldRunner {
     fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
         let ts = self.timeseries(scene)?;
-        ts.to_table().write(&dir.join("timeseries.csv"))?;
-        let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": env!("CARGO_PKG_VERSION") });
+        let mut t = ts.to_table();
+        for line in crate::provenance::scene_lines(
+            "synthetic mean-field cooling history (runner mean-field, not a simulation)",
+            scene.seed,
+            scene,
+        ) {
+            t.comment(line);
+        }
+        t.write(&dir.join("timeseries.csv"))?;
+        let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT });
         crate::io::write_atomic(
             &dir.join("run.json"),
             serde_json::to_string_pretty(&json)?.as_bytes(),

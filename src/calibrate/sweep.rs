@@ -544,7 +544,7 @@ pub fn calibrate(
 }
 
 fn header(t: &mut Table, c: &Calibration, what: &str, method: &str) {
-    t.comment(format!("haff {} — {what}", env!("CARGO_PKG_VERSION")));
+    t.comment(format!("{} — {what}", crate::provenance::program()));
     t.comment(format!(
         "units: {}; time in d sqrt(m/T0); temperatures in T0 = T(0)",
         crate::units::UNITS_STATEMENT
@@ -562,13 +562,15 @@ fn header(t: &mut Table, c: &Calibration, what: &str, method: &str) {
     ));
 }
 
-/// `d_rs_fit.csv`: the fitted `D_RS` per (ξ, α) over all β (`beta = all`) and per β.
+/// `d_rs_fit.csv`: the fitted `D_RS` per (ξ, α) over all β (`pooled = 1`, `beta` empty) and
+/// per β (`pooled = 0`). Every column but the text-free ones is numeric (pandas-clean).
 pub fn fit_table(c: &Calibration) -> Table {
     let a_ss = crate::theory::brackets::ss();
     let mut t = Table::new([
         "xi",
         "alpha",
         "beta",
+        "pooled",
         "seeds",
         "points",
         "d_rs_fit [d^2]",
@@ -588,7 +590,7 @@ pub fn fit_table(c: &Calibration) -> Table {
         &mut t,
         c,
         "D_RS fitted to the Haff collapse T/T(0) = (1+tau)^-2 (paper Sec. IV, Fig. 7)",
-        "argmin Brent minimisation of sum (ln T/T(0) + 2 ln(1+tau))^2 over the homogeneous window; tau = (1-alpha^2)/2 n chi Gamma_o(D_RR exact, D_RS) sqrt(T0/m) t, Eq. (15); d_rs_fit_err = max(seed spread, curvature error); empty where D_RS is not constrained (beta = 1); a_ss = <1>_SS = 4 pi d^2",
+        "argmin Brent minimisation of sum (ln T/T(0) + 2 ln(1+tau))^2 over the homogeneous window; tau = (1-alpha^2)/2 n chi Gamma_o(D_RR exact, D_RS) sqrt(T0/m) t, Eq. (15); d_rs_fit_err = max(seed spread, curvature error); empty where D_RS is not constrained (beta = 1); pooled = 1: one fit over every beta of the grid (beta empty), 0: the fit at that beta alone; a_ss = <1>_SS = 4 pi d^2",
     );
     let chi = if c.options.chi {
         chi_carnahan_starling(c.grid.eta)
@@ -600,7 +602,8 @@ pub fn fit_table(c: &Calibration) -> Table {
         t.rows.push(vec![
             num(f.xi),
             num(f.alpha),
-            f.beta.map_or("all".into(), num),
+            cell(f.beta),
+            if f.beta.is_none() { "1" } else { "0" }.to_string(),
             f.seeds.to_string(),
             f.fit.map_or(String::new(), |x| x.points.to_string()),
             measured(d, f.error()),

@@ -158,8 +158,8 @@ pub fn to_csv(rows: &[Row], budget: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# haff {} — speed against error of the calculator's evaluators",
-        env!("CARGO_PKG_VERSION")
+        "# {} — speed against error of the calculator's evaluators",
+        crate::provenance::program()
     );
     let _ = writeln!(
         s,

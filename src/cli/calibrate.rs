@@ -151,6 +151,41 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
     Ok(g.normalized())
 }
 
+/// The batch-log line for a finished scene: UTC time, `done/total`, the scene, how long
+/// it took (or `reused`), the elapsed time and the ETA (the mean time of the scenes run
+/// so far times the scenes left, as if every one left must run).
+pub fn scene_log_line(
+    done: usize,
+    total: usize,
+    scene: &str,
+    reused: bool,
+    scene_s: f64,
+    elapsed_s: f64,
+    ran: usize,
+) -> String {
+    let what = if reused {
+        "reused (finished earlier)".to_string()
+    } else {
+        format!("ran in {scene_s:.1} s")
+    };
+    let eta = if done == total {
+        "done".to_string()
+    } else if ran == 0 {
+        "ETA unknown".to_string()
+    } else {
+        let left = elapsed_s / ran as f64 * (total - done) as f64;
+        format!(
+            "ETA {}",
+            humantime::format_duration(std::time::Duration::from_secs(left.round() as u64))
+        )
+    };
+    format!(
+        "haff calibrate: {} scene {done}/{total} {scene} {what}; elapsed {:.1} s; {eta}",
+        humantime::format_rfc3339_seconds(std::time::SystemTime::now()),
+        elapsed_s
+    )
+}
+
 /// Run `haff calibrate`.
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let g = grid(&a)?;
@@ -180,12 +215,39 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
             b
         });
         let start = std::time::Instant::now();
-        let rep = sweep::run_scenes(&scenes, runner.as_ref(), &a.runs, &mut |_, _, s, _| {
-            if let Some(b) = &bar {
-                b.set_message(s.dir_name());
-                b.inc(1);
-            }
-        });
+        let mut last = start;
+        let mut ran = 0usize;
+        let rep = sweep::run_scenes(
+            &scenes,
+            runner.as_ref(),
+            &a.runs,
+            &mut |done, total, s, reused| {
+                let now = std::time::Instant::now();
+                if !reused {
+                    ran += 1;
+                }
+                match &bar {
+                    Some(b) => {
+                        b.set_message(s.dir_name());
+                        b.inc(1);
+                    }
+                    // No terminal (a batch log): one line per finished scene.
+                    None => eprintln!(
+                        "{}",
+                        scene_log_line(
+                            done,
+                            total,
+                            &s.dir_name(),
+                            reused,
+                            (now - last).as_secs_f64(),
+                            (now - start).as_secs_f64(),
+                            ran,
+                        )
+                    ),
+                }
+                last = now;
+            },
+        );
         if let Some(b) = &bar {
             b.finish_and_clear();
         }

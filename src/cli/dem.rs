@@ -14,7 +14,7 @@ use std::path::PathBuf;
 /// Arguments of `haff dem`. Every scene flag overrides the same key of `--scene`.
 #[derive(Debug, clap::Args)]
 pub struct DemArgs {
-    /// Scene file (TOML) with any of the scene keys (n, beta, xi, alpha, eta, seed, overlap_tol, steps_per_contact, until_time, until_tau, until_temperature, outputs_per_decade, first_output, output_interval, backend, damping, rescale, skin, snapshot_every).
+    /// Scene file (TOML) with any of the scene keys (n, beta, xi, alpha, eta, seed, overlap_tol, steps_per_contact, until_time, until_tau, until_temperature, outputs_per_decade, first_output, output_interval, backend, damping, rescale, skin, snapshot_every, snapshot_format, snapshot_single_file).
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Number of particles N.
@@ -47,7 +47,7 @@ pub struct DemArgs {
     /// Stop at this Haff time tau (needs a known Gamma~_o).
     #[arg(long, value_parser = parse::positive)]
     pub until_tau: Option<f64>,
-    /// Stop when T/T(0) falls to this value.
+    /// Stop when T/T(0) falls to this value (T = m<u^2> = 3 k_B T, see below).
     #[arg(long, value_parser = parse::positive)]
     pub until_temperature: Option<f64>,
     /// Log-spaced outputs per decade of time.
@@ -56,9 +56,17 @@ pub struct DemArgs {
     /// Linearly spaced outputs every this much time [d sqrt(m/T0)] instead.
     #[arg(long, value_parser = parse::positive)]
     pub output_interval: Option<f64>,
-    /// Extended-XYZ snapshot at every k-th output (0 = none).
+    /// Snapshot at every k-th output (0 = none), under <out>/snapshots/.
     #[arg(long)]
     pub snapshot_every: Option<u32>,
+    /// Snapshot format: xyz = extended XYZ (ASE, OVITO), lammps = LAMMPS-style dump
+    /// (id type x y z vx vy vz quatw quati quatj quatk shapex shapey shapez).
+    #[arg(long, value_enum)]
+    pub snapshot_format: Option<crate::dem::snapshot::SnapshotFormat>,
+    /// All snapshots as frames of one file, <out>/snapshots.xyz (.dump), instead of one
+    /// file per snapshot.
+    #[arg(long)]
+    pub snapshot_single_file: bool,
     /// Verlet skin [d].
     #[arg(long, value_parser = parse::positive)]
     pub skin: Option<f64>,
@@ -114,6 +122,50 @@ pub fn gamma_tilde_o(xi: f64, beta: f64) -> Option<f64> {
     Some(cooling::gamma_tilde_o(beta, cooling::d_rr(&rod, m), cooling::d_rs(&rod, m), m).value)
 }
 
+/// Add `[default: …]` to the help of every scene flag of `haff dem`, from
+/// [`Scene::default`] (the flags are optional so that a `--scene` file can set the key).
+pub fn show_scene_defaults(cmd: clap::Command) -> clap::Command {
+    let d = Scene::default();
+    let kebab = |v: serde_json::Value| v.as_str().map(String::from).unwrap_or_default();
+    let defaults: [(&str, String); 17] = [
+        ("n", d.n.to_string()),
+        ("beta", d.beta.to_string()),
+        ("xi", d.xi.to_string()),
+        ("alpha", d.alpha.to_string()),
+        ("eta", d.eta.to_string()),
+        ("seed", d.seed.to_string()),
+        ("overlap_tol", d.overlap_tol.to_string()),
+        ("steps_per_contact", d.steps_per_contact.to_string()),
+        ("outputs", d.outputs_per_decade.to_string()),
+        (
+            "output_interval",
+            "none (log-spaced outputs, first at t = 1)".into(),
+        ),
+        ("snapshot_every", d.snapshot_every.to_string()),
+        (
+            "snapshot_format",
+            kebab(serde_json::to_value(d.snapshot_format).unwrap_or_default()),
+        ),
+        ("skin", d.skin.to_string()),
+        (
+            "backend",
+            kebab(serde_json::to_value(d.backend).unwrap_or_default()),
+        ),
+        (
+            "damping",
+            kebab(serde_json::to_value(d.damping).unwrap_or_default()),
+        ),
+        ("until_time", "none: give one of the three --until-*".into()),
+        ("until_temperature", "none".into()),
+    ];
+    defaults.into_iter().fold(cmd, |c, (id, v)| {
+        c.mut_arg(id, |a| {
+            let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+            a.help(format!("{help} [default: {v}]"))
+        })
+    })
+}
+
 /// Build the scene: defaults, then the scene file, then the flags.
 pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
     let mut s = match (&a.scene, base) {
@@ -144,6 +196,10 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
     set!(steps_per_contact);
     set!(skin);
     set!(snapshot_every);
+    set!(snapshot_format);
+    if a.snapshot_single_file {
+        s.snapshot_single_file = true;
+    }
     if a.until_time.is_some() || a.until_tau.is_some() || a.until_temperature.is_some() {
         s.until_time = a.until_time;
         s.until_tau = a.until_tau;
@@ -198,20 +254,23 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
     let use_gpu = match scene.backend {
         BackendChoice::Gpu => true,
         BackendChoice::Cpu => false,
-        BackendChoice::Auto => match crate::dem::gpu::probe_adapter() {
-            Ok(p) if !p.software => true,
-            Ok(p) => {
-                notes.push(format!(
-                    "backend auto: only a software GPU adapter ({}), using the CPU",
-                    p.description
-                ));
-                false
+        // Probing is quiet (drivers print to stderr); a requested GPU reports everything.
+        BackendChoice::Auto => {
+            match crate::cli::with_quiet_stderr(crate::dem::gpu::probe_adapter) {
+                Ok(p) if !p.software => true,
+                Ok(p) => {
+                    notes.push(format!(
+                        "backend auto: only a software GPU adapter ({}), using the CPU",
+                        p.description
+                    ));
+                    false
+                }
+                Err(_) => {
+                    notes.push("backend auto: no GPU adapter, using the CPU".to_string());
+                    false
+                }
             }
-            Err(_) => {
-                notes.push("backend auto: no GPU adapter, using the CPU".to_string());
-                false
-            }
-        },
+        }
     };
     if !a.quiet {
         for n in &notes {

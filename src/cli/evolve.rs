@@ -130,8 +130,8 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# haff {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
-        env!("CARGO_PKG_VERSION")
+        "# {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
+        crate::provenance::program()
     );
     let _ = writeln!(
         s,

@@ -175,7 +175,7 @@ fn json(
         "error_kind": match method { Method::Quadrature { .. } => "quadrature error estimate", Method::Sampling { .. } => "one standard error" },
         "seconds": seconds,
         "units": format!("{UNITS_STATEMENT}; zeta = -dlnT/dt in n d^2 sqrt(T/m)"),
-        "version": env!("CARGO_PKG_VERSION"),
+        "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT,
     })
 }
 

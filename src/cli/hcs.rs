@@ -173,7 +173,7 @@ fn rates(
             "mixture": r.mixture(beta), "log_rates": r.log_rates(beta, t),
             "method": name, "error_kind": kind, "seconds": seconds,
             "units": format!("{UNITS_STATEMENT}; {units}; log_rates = d ln T_X/dt per n d^2 sqrt(T/m) for [T_S, T_R, theta]"),
-            "version": env!("CARGO_PKG_VERSION"),
+            "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT,
         });
         emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
         return Ok(());
@@ -253,7 +253,7 @@ fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value 
         "method": method_statement(opts),
         "seconds": seconds,
         "units": format!("{UNITS_STATEMENT}; ratios dimensionless; zeta = -dlnT/dt and relaxation_rates (eigenvalues of d(ln T_R/T_S, ln theta/T_R)/dt about the state) in n d^2 sqrt(T/m); gamma_tilde, gamma_tilde_o in d^2; t_r_over_t_s null without spheres (beta = 1)"),
-        "version": env!("CARGO_PKG_VERSION"),
+        "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT,
     })
 }
 
@@ -343,8 +343,8 @@ pub fn table(opts: HcsOptions) -> crate::Result<String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# haff {} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
-        env!("CARGO_PKG_VERSION")
+        "# {} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
+        crate::provenance::program()
     );
     let _ = writeln!(
         s,

@@ -3,6 +3,7 @@
 
 pub mod accuracy;
 pub mod calibrate;
+pub mod completions;
 pub mod dem;
 pub mod evolve;
 pub mod format;
@@ -13,9 +14,23 @@ pub mod tables;
 
 use clap::{Parser, Subcommand};
 
+/// Exit statuses, for `--help` and the man page (README "Exit status" says the same).
+pub const EXIT_CODES: &str = "Exit status:
+  0    success
+  1    the job failed (a file could not be read or written, a run stopped on a health check, a numerical method failed)
+  2    bad input: an unknown flag, a missing argument or a value outside its range (the message names the flag and the allowed range)
+  141  the reader of a pipe stopped early (`haff … | head`): haff ends quietly at SIGPIPE, as cat does (128 + 13)";
+
 /// Kinetic theory and DEM of the homogeneous cooling of sphere–rod mixtures.
 #[derive(Debug, Parser)]
-#[command(name = "haff", version, about, long_about = None)]
+#[command(
+    name = "haff",
+    version = version_line(),
+    about,
+    long_about = None,
+    arg_required_else_help = true,
+    after_help = after_help(),
+)]
 pub struct Cli {
     /// The job to run.
     #[command(subcommand)]
@@ -41,14 +56,138 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Draw one figure (SVG) from the tables and runs.
     Plot(plot::PlotArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout.
+    Completions(completions::CompletionsArgs),
+    /// Write the man pages (haff.1 and one per subcommand), or print haff.1 to stdout.
+    Man(completions::ManArgs),
 }
 
-/// Parse the process arguments. Every subcommand accepts negative numbers as values (so
-/// `--alpha -0.1` reaches the range check and gets its one-line message).
+/// `haff 0.1.0 (commit …)` for `--version`.
+fn version_line() -> &'static str {
+    // clap wants a 'static str; this runs once per process.
+    Box::leak(
+        format!(
+            "{} (commit {})",
+            crate::provenance::VERSION,
+            crate::provenance::COMMIT
+        )
+        .into_boxed_str(),
+    )
+}
+
+/// The text after the top-level help: temperature convention and exit statuses.
+fn after_help() -> String {
+    format!("{}\n\n{EXIT_CODES}", crate::units::TEMPERATURE_CONVENTION)
+}
+
+/// The full command definition (what `parse_args` parses, `completions` and `man` print):
+/// negative numbers accepted as values (so `--alpha -0.1` reaches the range check), the
+/// defaults of `haff dem`'s scene keys shown in its help, the temperature convention and
+/// the exit statuses after every subcommand's help.
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    let after = after_help();
+    Cli::command().mut_subcommands(|s| {
+        let s = s.allow_negative_numbers(true).after_help(after.clone());
+        if s.get_name() == "dem" {
+            dem::show_scene_defaults(s)
+        } else {
+            s
+        }
+    })
+}
+
+/// Parse the process arguments (see [`command`]).
 pub fn parse_args() -> Result<Cli, clap::Error> {
-    use clap::{CommandFactory, FromArgMatches};
-    let cmd = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
-    Cli::from_arg_matches(&cmd.try_get_matches()?)
+    use clap::FromArgMatches;
+    Cli::from_arg_matches(&command().try_get_matches()?)
+}
+
+/// Let a closed pipe end the process quietly. Rust ignores SIGPIPE, so a write to a pipe
+/// whose reader has gone (`haff gamma … | head -1`) fails and `println!` panics; with the
+/// default disposition restored the process ends at that write, as `cat` does (the shell
+/// reports 141 = 128 + SIGPIPE), before any partial result could be taken for a whole
+/// one. Files are written atomically (`crate::io`), so none is left half-written.
+pub fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in `main`, before any thread exists; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+/// Turn a failed write to stdout or stderr (a full disk, a closed terminal) into a one-line
+/// error with status 1 instead of a panic report: `println!` panics on such errors, and
+/// every output path of the CLI prints through it.
+pub fn install_output_error_hook() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to std") {
+            // stderr may be the stream that failed: try once, then leave
+            let _ = std::io::Write::write_all(
+                &mut std::io::stderr(),
+                format!("Error: {msg}\n").as_bytes(),
+            );
+            std::process::exit(1);
+        }
+        default(info);
+    }));
+}
+
+/// An error with its causes on one line, `outer: cause: …`, each cause shown once (a
+/// cause whose text its parent already ends with, as `HaffError::Io` does, is skipped).
+pub fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.ends_with(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+/// Run `f` with the process's standard error (file descriptor 2) sent to /dev/null, for
+/// probes whose drivers print to it (Mesa's software Vulkan driver prints
+/// "XDG_RUNTIME_DIR is invalid" while `--backend auto` merely looks for a GPU).
+pub fn with_quiet_stderr<T>(f: impl FnOnce() -> T) -> T {
+    #[cfg(unix)]
+    {
+        // SAFETY: plain descriptor calls on fd 2 and descriptors opened here; each is
+        // checked, and fd 2 is restored from its duplicate before returning.
+        unsafe {
+            let saved = libc::dup(2);
+            let null = libc::open(c"/dev/null".as_ptr(), libc::O_WRONLY);
+            if saved < 0 || null < 0 {
+                if saved >= 0 {
+                    libc::close(saved);
+                }
+                if null >= 0 {
+                    libc::close(null);
+                }
+                return f();
+            }
+            libc::dup2(null, 2);
+            libc::close(null);
+            let out = f();
+            libc::dup2(saved, 2);
+            libc::close(saved);
+            out
+        }
+    }
+    #[cfg(not(unix))]
+    f()
 }
 
 /// Run a parsed command line.
@@ -62,6 +201,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dem(a) => dem::run_dem(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Completions(a) => completions::run_completions(a),
+        Command::Man(a) => completions::run_man(a),
     }
 }
 
@@ -73,25 +214,15 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
     }
 }
 
-/// Print a clap error. Help and version go to stdout with status 0; a usage error is
-/// reduced to its first line (it names the flag and, through our value parsers, the
-/// allowed range) and exits with status 2.
+/// Print a clap error as clap renders it: help and version to stdout with status 0; a
+/// usage error in full (the missing flag, the allowed values, the usage line) to stderr
+/// with status 2, as is help shown for a bare `haff`.
 pub fn report_parse_error(e: clap::Error) -> std::process::ExitCode {
     use clap::error::ErrorKind;
+    let _ = e.print();
     match e.kind() {
-        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
-            let _ = e.print();
-            std::process::ExitCode::SUCCESS
-        }
-        _ => {
-            let text = e.render().to_string();
-            let first = text
-                .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("error: invalid command line");
-            eprintln!("{}", first.trim_end());
-            std::process::ExitCode::from(2)
-        }
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => std::process::ExitCode::SUCCESS,
+        _ => std::process::ExitCode::from(2),
     }
 }
 

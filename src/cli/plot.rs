@@ -57,8 +57,24 @@ pub struct PlotArgs {
     pub theory: Vec<PathBuf>,
 }
 
+/// A figure's file name must end in `.svg` (haff draws SVG only): any other extension is
+/// refused rather than given SVG content under a misleading name.
+pub fn check_svg(out: &std::path::Path) -> Result<(), crate::HaffError> {
+    match out.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("svg") => Ok(()),
+        _ => Err(crate::HaffError::range(
+            "--out",
+            out.display(),
+            "figures are SVG: give a file name ending in .svg (convert with e.g. rsvg-convert for PNG or PDF)",
+        )),
+    }
+}
+
 /// Run `haff plot`.
 pub fn run(a: PlotArgs) -> anyhow::Result<()> {
+    if let (Some(out), false) = (&a.out, a.kind == Kind::Ratios) {
+        check_svg(out)?;
+    }
     let fig_dir = a.tables.join("figures");
     let damping = a.damping.map(|d| match d {
         DampingChoice::ContactMass => Damping::ContactMass,

@@ -70,8 +70,8 @@ pub fn d_table(grid: &[f64], tol: f64) -> crate::Result<String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# haff {} — D_RR and D_RS of Eq. (15), mean-field (Maxwellian, equipartition)",
-        env!("CARGO_PKG_VERSION")
+        "# {} — D_RR and D_RS of Eq. (15), mean-field (Maxwellian, equipartition)",
+        crate::provenance::program()
     );
     let _ = writeln!(s, "# units: {UNITS_STATEMENT}");
     let _ = writeln!(

@@ -73,6 +73,10 @@ pub struct DriverState {
     pub rescales: u64,
     /// Snapshot files written.
     pub snapshots: u64,
+    /// Length of the multi-frame snapshot file after those snapshots (bytes; 0 with one
+    /// file per snapshot): a resume cuts the file back to it.
+    #[serde(default)]
+    pub snapshot_bytes: u64,
     /// Why the run ended, once it has (a resume of a finished run does nothing).
     #[serde(default)]
     pub finished: Option<String>,
@@ -189,7 +193,7 @@ pub fn run(
     let write =
         |st: &DriverState, status: &str, backend: &mut dyn Backend, wall: f64| -> Result<()> {
             if let Some(out) = setup.out {
-                write_timeseries(&out.join("timeseries.csv"), st)?;
+                write_timeseries(&out.join("timeseries.csv"), scene, st)?;
                 write_run_json(&out.join("run.json"), setup, st, backend, status, wall)?;
             }
             Ok(())
@@ -426,12 +430,16 @@ fn record(
         && st.rows.len() as u64 % scene.snapshot_every as u64 == 1 % scene.snapshot_every as u64
     {
         if let Some(out) = setup.out {
-            let path = out
-                .join("snapshots")
-                .join(format!("snap_{:05}.xyz", st.snapshots));
-            write_atomic(
-                &path,
-                crate::dem::snapshot::extended_xyz(&state, model, time, c).as_bytes(),
+            crate::dem::snapshot::write_snapshot(
+                out,
+                scene,
+                &state,
+                model,
+                time,
+                c,
+                st.steps,
+                st.snapshots,
+                &mut st.snapshot_bytes,
             )?;
         }
         st.snapshots += 1;
@@ -439,27 +447,30 @@ fn record(
     Ok(())
 }
 
-/// `timeseries.csv`: header [`COLUMNS`], one row per output, empty cells for values that do
-/// not exist (never 0).
-pub fn write_timeseries(path: &Path, st: &DriverState) -> Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let io = |e: csv::Error| HaffError::Io {
-        context: format!("formatting {}", path.display()),
-        source: std::io::Error::other(e),
-    };
-    w.write_record(COLUMNS).map_err(io)?;
-    for row in st.rows_f64() {
-        w.write_record(
-            row.iter()
-                .map(|x| x.map(|v| format!("{v:e}")).unwrap_or_default()),
-        )
-        .map_err(io)?;
+/// `timeseries.csv`: `#` provenance lines (program, commit, seed, scene, units), header
+/// [`COLUMNS`], one row per output, empty cells for values that do not exist (never 0);
+/// counts (`collisions`, `steps`) as integers.
+pub fn write_timeseries(path: &Path, scene: &Scene, st: &DriverState) -> Result<()> {
+    let mut t = crate::table::Table::new(COLUMNS);
+    for line in crate::provenance::scene_lines("haff dem cooling history", scene.seed, scene) {
+        t.comment(line);
     }
-    let bytes = w.into_inner().map_err(|e| HaffError::Io {
-        context: format!("formatting {}", path.display()),
-        source: std::io::Error::other(e.to_string()),
-    })?;
-    write_atomic(path, &bytes)
+    t.comment(format!(
+        "units: {}; time in d sqrt(m/T0); temperatures in T0 = T(0)",
+        crate::units::UNITS_STATEMENT
+    ));
+    for row in st.rows_f64() {
+        t.push(
+            row.iter()
+                .zip(COLUMNS)
+                .map(|(x, c)| match c {
+                    "collisions [1]" | "steps [1]" => crate::table::integer(*x),
+                    _ => x.map(|v| format!("{v:e}")).unwrap_or_default(),
+                })
+                .collect(),
+        )?;
+    }
+    t.write(path)
 }
 
 fn write_run_json(
@@ -480,7 +491,7 @@ fn write_run_json(
     });
     let v = serde_json::json!({
         "program": "haff dem",
-        "version": env!("CARGO_PKG_VERSION"),
+        "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT,
         "status": status,
         "units": crate::units::UNITS_STATEMENT,
         "time_unit": "d sqrt(m/T(0))",

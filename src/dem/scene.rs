@@ -71,6 +71,12 @@ pub struct Scene {
     pub skin: f64,
     /// Write an extended-XYZ snapshot at every `snapshot_every`-th output (0 = never).
     pub snapshot_every: u32,
+    /// Snapshot format: extended XYZ (ASE, OVITO) or a LAMMPS-style dump (read_dump,
+    /// OVITO, MDAnalysis); see [`crate::dem::snapshot`].
+    pub snapshot_format: crate::dem::snapshot::SnapshotFormat,
+    /// All snapshots as frames of one file (`snapshots.xyz` / `snapshots.dump`) instead
+    /// of one file per frame under `snapshots/`.
+    pub snapshot_single_file: bool,
 }
 
 impl Default for Scene {
@@ -96,6 +102,8 @@ impl Default for Scene {
             gamma_tilde_o: None,
             skin: 1.0,
             snapshot_every: 0,
+            snapshot_format: crate::dem::snapshot::SnapshotFormat::Xyz,
+            snapshot_single_file: false,
         }
     }
 }
