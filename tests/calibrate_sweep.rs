@@ -413,7 +413,7 @@ fn cli_shard_merge_and_bad_input() {
         let o = haff(&args, d);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(one_message(&err), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
     let o = haff(
@@ -546,4 +546,18 @@ fn tables_do_not_depend_on_the_thread_count() {
         })
     };
     assert_eq!(tables(1, "one"), tables(3, "three"));
+}
+
+/// A bad-input message: its first line names the problem (flag and allowed range); what
+/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
+fn one_message(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    (first.starts_with("error: ") || first.starts_with("Error: "))
+        && lines.all(|l| {
+            l.trim().is_empty()
+                || l.starts_with("  ")
+                || l.starts_with("Usage:")
+                || l.starts_with("For more information")
+        })
 }

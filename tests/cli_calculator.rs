@@ -149,7 +149,7 @@ fn bad_input_gives_one_line_naming_the_flag_and_exit_2() {
         let out = haff(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(one_message(&stderr), "{args:?}: {stderr}");
         assert!(stderr.contains(flag), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"));
         assert!(out.stdout.is_empty());
@@ -221,4 +221,18 @@ fn accuracy_writes_every_evaluator() {
             assert!(ach <= req, "{r:?}");
         }
     }
+}
+
+/// A bad-input message: its first line names the problem (flag and allowed range); what
+/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
+fn one_message(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    (first.starts_with("error: ") || first.starts_with("Error: "))
+        && lines.all(|l| {
+            l.trim().is_empty()
+                || l.starts_with("  ")
+                || l.starts_with("Usage:")
+                || l.starts_with("For more information")
+        })
 }

@@ -35,7 +35,7 @@ fn bad_scenes_give_one_line_errors() {
         a.extend(args.iter());
         let (code, err) = haff(&a);
         assert_eq!(code, 2, "{args:?}: exit {code}, {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(one_message(&err), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
 }
@@ -150,10 +150,24 @@ fn snapshots_are_extended_xyz() {
     assert_eq!(lines[0], "64");
     assert_eq!(lines.len(), 66);
     assert!(lines[1].contains("Lattice=") && lines[1].contains("orientation:R:4"));
-    // species, pos 3, velo 3, quaternion 4, aspherical shape 3, radius: 15 columns
-    assert_eq!(lines[2].split_whitespace().count(), 15);
+    // species, pos 3, mass, velo 3, momenta 3, quaternion 4, aspherical shape 3, radius: 19
+    assert_eq!(lines[2].split_whitespace().count(), 19);
     assert_eq!(
-        lines.iter().skip(2).filter(|l| l.starts_with('R')).count(),
+        lines.iter().skip(2).filter(|l| l.starts_with("C ")).count(),
         32
     );
+}
+
+/// A bad-input message: its first line names the problem (flag and allowed range); what
+/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
+fn one_message(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    (first.starts_with("error: ") || first.starts_with("Error: "))
+        && lines.all(|l| {
+            l.trim().is_empty()
+                || l.starts_with("  ")
+                || l.starts_with("Usage:")
+                || l.starts_with("For more information")
+        })
 }

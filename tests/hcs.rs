@@ -776,7 +776,7 @@ fn hcs_cli_json_and_bad_input() {
         let o = haff(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(one_message(&err), "{err}");
         assert!(err.contains(flag) && !err.contains("panicked"), "{err}");
     }
 }
@@ -865,10 +865,7 @@ fn evolve_cli_writes_the_dem_columns() {
         let o = haff(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(flag) && err.trim().lines().count() == 1,
-            "{err}"
-        );
+        assert!(err.contains(flag) && one_message(&err), "{err}");
     }
 }
 
@@ -1019,10 +1016,7 @@ fn rates_at_cli_prints_the_library_rates() {
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        err.contains("--rates-at") && err.trim().lines().count() == 1,
-        "{err}"
-    );
+    assert!(err.contains("--rates-at") && one_message(&err), "{err}");
 }
 
 #[test]
@@ -1044,4 +1038,18 @@ fn a_stiff_evolution_stops_at_its_budget_and_keeps_its_rows() {
         ev.points.windows(2).all(|w| w[1].time > w[0].time),
         "rows in time order"
     );
+}
+
+/// A bad-input message: its first line names the problem (flag and allowed range); what
+/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
+fn one_message(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    (first.starts_with("error: ") || first.starts_with("Error: "))
+        && lines.all(|l| {
+            l.trim().is_empty()
+                || l.starts_with("  ")
+                || l.starts_with("Usage:")
+                || l.starts_with("For more information")
+        })
 }

@@ -1,11 +1,17 @@
-//! `haff gamma`: the cooling coefficient Γ̃ of Eq. (12) with its error.
+//! `haff gamma`: the cooling coefficient Γ̃ of Eq. (12) with its error, and what a reader
+//! of the paper computes from it: the cooling rate ζ and Haff's time t₀ at a packing
+//! fraction (with χ(η)), the time to reach a temperature, Γ̃_o with a fitted D_RS, Γ̃ from
+//! the temperature ratios; lists and ranges of ξ, β, α sweep and write a CSV table.
 
 use super::{format::with_error, parse};
 use crate::HaffError;
+use crate::calibrate::fit::{chi_carnahan_starling, number_density};
 use crate::geometry::Rod;
+use crate::table::{Table, cell, error, measured};
 use crate::theory::sampling::Sampler;
 use crate::theory::{Estimate, GammaResult, Method, Temperatures, cooling};
-use crate::units::UNITS_STATEMENT;
+use crate::units::{PARTICLE_VOLUME, UNITS_STATEMENT};
+use std::path::PathBuf;
 
 /// Which evaluator `--method` selects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -19,34 +25,141 @@ pub enum MethodChoice {
     Sampling,
 }
 
+/// One value, a comma-separated list (`0,0.5,1`) or an inclusive range
+/// `start:stop:step` (`1.25:4:0.25`) of a swept argument.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Values(pub Vec<f64>);
+
+/// Most points one swept argument may list.
+const MAX_VALUES: usize = 100_000;
+
+impl Values {
+    /// Parse `s` (a value, a list or a range), checking every value with `check`.
+    pub fn parse(s: &str, check: fn(&str) -> Result<f64, String>) -> Result<Values, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let v = match parts.as_slice() {
+            [_] => s
+                .split(',')
+                .map(check)
+                .collect::<Result<Vec<f64>, String>>()?,
+            [a, b, step] => {
+                let (a, b) = (check(a)?, check(b)?);
+                let step: f64 = match step.trim().parse::<f64>() {
+                    Ok(x) if x.is_finite() && x > 0.0 => x,
+                    _ => {
+                        return Err(format!(
+                            "'{s}': the step of start:stop:step must be a number > 0"
+                        ));
+                    }
+                };
+                if b < a {
+                    return Err(format!("'{s}': stop must be >= start in start:stop:step"));
+                }
+                let n = ((b - a) / step * (1.0 + 1e-12)).floor() as usize + 1;
+                if n > MAX_VALUES {
+                    return Err(format!("'{s}': more than {MAX_VALUES} values"));
+                }
+                // a + k·step, rounded to 12 significant digits so that 0.1 steps print as
+                // 0.3, not 0.30000000000000004
+                (0..n)
+                    .map(|k| {
+                        let x = a + k as f64 * step;
+                        let r: f64 = format!("{x:.11e}").parse().unwrap_or(x);
+                        check(&r.to_string())
+                    })
+                    .collect::<Result<Vec<f64>, String>>()?
+            }
+            _ => {
+                return Err(format!(
+                    "'{s}': give a value, a list a,b,c or a range start:stop:step"
+                ));
+            }
+        };
+        Ok(Values(v))
+    }
+}
+
+/// `--d-rs`: a value of D_RS, or `table` (interpolated from `tables/d_rs_fit.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DrsChoice {
+    /// D_RS in d² (taken as exact).
+    Value(f64),
+    /// The fitted D_RS of `--d-rs-table`, interpolated in ξ at the given α.
+    Table,
+}
+
+fn parse_drs(s: &str) -> Result<DrsChoice, String> {
+    if s.trim() == "table" {
+        return Ok(DrsChoice::Table);
+    }
+    parse::positive(s)
+        .map(DrsChoice::Value)
+        .map_err(|e| format!("{e}; or 'table' for tables/d_rs_fit.csv"))
+}
+
+fn parse_ratios(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<&str> = s.split(',').collect();
+    match v.as_slice() {
+        [a, b] => Ok([parse::positive(a)?, parse::positive(b)?]),
+        _ => Err(format!(
+            "'{s}' is out of range: must be two numbers > 0, T_R/T_S,theta/T_R"
+        )),
+    }
+}
+
 /// Arguments of `haff gamma`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_long_help = "Sweeps: a list (--beta 0,0.5,1) or range (--xi 1.25:4:0.25) in --xi, --beta or --alpha computes every combination and writes one CSV (stdout or --out) with the same numbers as the single-point calls."
+)]
 pub struct GammaArgs {
-    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1.
-    #[arg(long, value_parser = parse::aspect_ratio)]
-    pub xi: f64,
-    /// Rod number fraction β = N_R/N, in [0, 1].
-    #[arg(long, value_parser = parse::unit_interval)]
-    pub beta: f64,
-    /// Sphere translational temperature T_S (> 0; any unit, T_S = 1 by default).
-    #[arg(long = "t-s", value_parser = parse::positive, default_value_t = 1.0)]
+    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1; a list a,b,c or a range start:stop:step sweeps.
+    #[arg(long, value_parser = |s: &str| Values::parse(s, parse::aspect_ratio))]
+    pub xi: Values,
+    /// Rod number fraction β = N_R/N, in [0, 1]; a list or range sweeps.
+    #[arg(long, value_parser = |s: &str| Values::parse(s, parse::unit_interval))]
+    pub beta: Values,
+    /// Sphere translational temperature T_S = m⟨u²⟩ = 3 k_B T (> 0; any unit).
+    #[arg(long = "t-s", value_parser = parse::positive, default_value_t = 1.0, conflicts_with = "ratios")]
     pub t_s: f64,
-    /// Rod translational temperature T_R (> 0; default 1, equipartition).
-    #[arg(long = "t-r", value_parser = parse::positive, default_value_t = 1.0)]
+    /// Rod translational temperature T_R = m⟨u²⟩ (> 0; default 1, equipartition).
+    #[arg(long = "t-r", value_parser = parse::positive, default_value_t = 1.0, conflicts_with = "ratios")]
     pub t_r: f64,
-    /// Rod rotational temperature θ (> 0; default 2/3, equipartition).
-    #[arg(long, value_parser = parse::positive, default_value_t = 2.0 / 3.0)]
+    /// Rod rotational temperature θ = I⟨ω²⟩ (> 0; default 2/3, equipartition).
+    #[arg(long, value_parser = parse::positive, default_value_t = 2.0 / 3.0, conflicts_with = "ratios")]
     pub theta: f64,
-    /// Restitution coefficient α in [0, 1]; adds the cooling rate ζ = (1−α²)Γ̃ to the output.
-    #[arg(long, value_parser = parse::unit_interval)]
-    pub alpha: Option<f64>,
+    /// The temperatures as the paper plots them: T_R/T_S,θ/T_R (two numbers > 0); sets
+    /// T_S = 1, T_R = T_R/T_S, θ = T_R · θ/T_R (Γ̃ depends on the ratios only).
+    #[arg(long, value_name = "T_R/T_S,THETA/T_R", value_parser = parse_ratios)]
+    pub ratios: Option<[f64; 2]>,
+    /// Restitution coefficient α in [0, 1]; adds the cooling rate ζ = (1−α²)Γ̃; a list or range sweeps.
+    #[arg(long, value_parser = |s: &str| Values::parse(s, parse::unit_interval))]
+    pub alpha: Option<Values>,
+    /// Packing fraction η in (0, 0.3): adds n = η/(π d³/6), χ(η) (Carnahan–Starling), ζ in
+    /// √(T(0)/m)/d and Haff's time t₀ (needs --alpha).
+    #[arg(long, value_parser = parse::positive, conflicts_with = "density", requires = "alpha")]
+    pub eta: Option<f64>,
+    /// Number density n in d⁻³ instead of --eta (η = n π d³/6).
+    #[arg(long, value_parser = parse::positive, requires = "alpha")]
+    pub density: Option<f64>,
+    /// With --eta/--density: the time at which T/T(0) reaches this value in (0, 1), by
+    /// Haff's law T/T(0) = (1 + t/t₀)⁻².
+    #[arg(long, value_parser = parse::positive)]
+    pub until_temperature: Option<f64>,
+    /// Γ̃_o of Eq. (15) with this D_RS (d², > 0) instead of the mean field, or `table`: the
+    /// D_RS fitted by `haff calibrate` (--d-rs-table), interpolated in ξ at --alpha.
+    #[arg(long, value_parser = parse_drs)]
+    pub d_rs: Option<DrsChoice>,
+    /// The fit table for --d-rs table.
+    #[arg(long, default_value = "tables/d_rs_fit.csv")]
+    pub d_rs_table: PathBuf,
     /// Evaluator.
     #[arg(long, value_enum, default_value_t = MethodChoice::Auto)]
     pub method: MethodChoice,
     /// Monte-Carlo estimator (with sampling).
     #[arg(long, value_enum, default_value_t = Sampler::Lattice)]
     pub sampler: Sampler,
-    /// Target relative error of Γ̃ (> 0). Default 1e-10 (quadrature), 1e-4 (sampling).
+    /// Target relative error of Γ̃ (> 0). [default: 1e-10 (quadrature), 1e-4 (sampling)]
     #[arg(long, value_parser = parse::positive, conflicts_with = "samples")]
     pub tol: Option<f64>,
     /// Points per bracket for sampling (>= 1; implies sampling under --method auto).
@@ -55,19 +168,273 @@ pub struct GammaArgs {
     /// Seed of the random streams (sampling).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
+    /// Print one JSON object instead of text (one point only).
+    #[arg(long, conflicts_with = "csv")]
     pub json: bool,
+    /// Write CSV even for one point (a sweep always does).
+    #[arg(long)]
+    pub csv: bool,
+    /// Write the CSV to this file (atomically) instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Largest number of points per bracket the adaptive sampler will use for `--tol`.
 const MAX_SAMPLES: u64 = 1 << 30;
 
+/// A bad-input error naming `flag` (exit status 2), with an allowed range built at run time.
+fn bad(flag: &'static str, value: impl std::fmt::Display, allowed: String) -> anyhow::Error {
+    // HaffError keeps 'static texts; this runs at most once per process, before it exits.
+    HaffError::range(flag, value, Box::leak(allowed.into_boxed_str())).into()
+}
+
+/// ζ, t₀ and the like at a density: the physical side of one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Physical {
+    /// Packing fraction η.
+    pub eta: f64,
+    /// Number density `n = η/(π d³/6)` (units `d⁻³`).
+    pub n: f64,
+    /// Carnahan–Starling `χ(η) = (1 − η/2)/(1 − η)³`.
+    pub chi: f64,
+    /// Initial cooling rate `ζ(0) = (1−α²) n χ Γ̃ √(T(0)/m)` (units `√(T(0)/m)/d`).
+    pub zeta0: Estimate,
+    /// Haff's time `t₀ = 2/ζ(0)`, `T/T(0) = (1 + t/t₀)⁻²` (units `d √(m/T(0))`); `None` at α = 1.
+    pub t0: Option<Estimate>,
+    /// The same with Γ̃_o (Eq. 15, the chosen D_RS if given): the DEM's τ = t/t₀,o.
+    pub t0_o: Option<Estimate>,
+    /// Time to reach `--until-temperature`, `t₀ ((T/T(0))^{-1/2} − 1)` (units `d √(m/T(0))`).
+    pub t_until: Option<Estimate>,
+}
+
+/// Everything computed for one (ξ, β, α).
+#[derive(Debug, Clone)]
+pub struct Point {
+    /// ξ.
+    pub xi: f64,
+    /// β.
+    pub beta: f64,
+    /// α, when given.
+    pub alpha: Option<f64>,
+    /// The temperatures used.
+    pub temps: Temperatures,
+    /// Eq. (12) and its pieces.
+    pub result: GammaResult,
+    /// The evaluator.
+    pub method: Method,
+    /// Whether the sampler met `--tol`.
+    pub met: bool,
+    /// Wall time of the evaluation (s).
+    pub seconds: f64,
+    /// `ζ = (1−α²) Γ̃` (units `n d² √(T/m)`).
+    pub zeta: Option<Estimate>,
+    /// With `--d-rs`: the chosen D_RS (d²), Γ̃_o with it (d²), and where it came from.
+    pub chosen: Option<(Estimate, Estimate, String)>,
+    /// With `--eta`/`--density`.
+    pub physical: Option<Physical>,
+}
+
+/// The pooled D_RS fits of a `d_rs_fit.csv`, for `--d-rs table`.
+struct FitTable {
+    path: PathBuf,
+    points: Vec<crate::calibrate::figures::FitPoint>,
+}
+
+impl FitTable {
+    fn read(path: &std::path::Path) -> anyhow::Result<FitTable> {
+        let t = Table::read(path).map_err(|e| anyhow::anyhow!("--d-rs table: {e}"))?;
+        Ok(FitTable {
+            path: path.to_path_buf(),
+            points: crate::calibrate::figures::fit_points(&t)?,
+        })
+    }
+
+    /// D_RS at ξ for α: the fitted ratio D_RS/D_RS(mean field) interpolated linearly in ξ
+    /// between the neighbouring fits, times the mean-field D_RS at ξ (exact at every
+    /// fitted ξ); the relative error interpolated the same way (the interpolation error
+    /// itself is not included, as the source line says).
+    fn d_rs(&self, rod: &Rod, alpha: Option<f64>) -> anyhow::Result<(Estimate, String)> {
+        let mut alphas: Vec<f64> = self.points.iter().map(|p| p.alpha).collect();
+        alphas.sort_by(f64::total_cmp);
+        alphas.dedup();
+        let list = || format!("{alphas:?}");
+        let alpha = match (alpha, alphas.as_slice()) {
+            (Some(a), _) => a,
+            (None, [a]) => *a,
+            (None, _) => {
+                return Err(bad(
+                    "--d-rs",
+                    "table",
+                    format!(
+                        "needs --alpha: {} has fits at alpha = {}",
+                        self.path.display(),
+                        list()
+                    ),
+                ));
+            }
+        };
+        let mut pts: Vec<_> = self
+            .points
+            .iter()
+            .filter(|p| (p.alpha - alpha).abs() < 1e-9)
+            .filter_map(|p| Some((p.xi, p.d_rs? / p.d_rs_exact, p.error? / p.d_rs?)))
+            .collect();
+        if pts.is_empty() {
+            return Err(bad(
+                "--alpha",
+                alpha,
+                format!(
+                    "{} has D_RS fits at alpha = {} only",
+                    self.path.display(),
+                    list()
+                ),
+            ));
+        }
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let xi = rod.xi;
+        let (lo, hi) = (pts[0].0, pts[pts.len() - 1].0);
+        if !(lo - 1e-12..=hi + 1e-12).contains(&xi) {
+            return Err(bad(
+                "--xi",
+                xi,
+                format!(
+                    "--d-rs table: {} covers xi in [{lo}, {hi}] at alpha = {alpha}",
+                    self.path.display()
+                ),
+            ));
+        }
+        let k = pts.partition_point(|p| p.0 < xi - 1e-12).min(pts.len() - 1);
+        let (ratio, rel, how) = if (pts[k].0 - xi).abs() <= 1e-12 || k == 0 {
+            (pts[k].1, pts[k].2, format!("the fit at xi = {}", pts[k].0))
+        } else {
+            let (a, b) = (pts[k - 1], pts[k]);
+            let w = (xi - a.0) / (b.0 - a.0);
+            (
+                a.1 + w * (b.1 - a.1),
+                a.2 + w * (b.2 - a.2),
+                format!(
+                    "interpolated linearly in xi between the fits at {} and {} (as a ratio to the mean field; interpolation error not included)",
+                    a.0, b.0
+                ),
+            )
+        };
+        let exact = cooling::d_rs(rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+        let v = ratio * exact;
+        Ok((
+            Estimate::new(v, rel * v),
+            format!("{} at alpha = {alpha}, {how}", self.path.display()),
+        ))
+    }
+}
+
 /// Run `haff gamma`.
 pub fn run(a: GammaArgs) -> anyhow::Result<()> {
-    let rod = Rod::new(a.xi)?;
-    let temps = Temperatures::new(a.t_s, a.t_r, a.theta)?;
-    let beta = cooling::check_beta(a.beta)?;
+    let eta = match (a.eta, a.density) {
+        (Some(e), _) => Some(e),
+        (None, Some(n)) => Some(n * PARTICLE_VOLUME),
+        _ => None,
+    };
+    if let Some(e) = eta
+        && e >= 0.3
+    {
+        let flag = if a.eta.is_some() {
+            "--eta"
+        } else {
+            "--density"
+        };
+        return Err(HaffError::range(
+            flag,
+            if a.eta.is_some() {
+                e
+            } else {
+                e / PARTICLE_VOLUME
+            },
+            "the dilute theory needs a packing fraction eta in (0, 0.3), i.e. n < 0.573 d^-3",
+        )
+        .into());
+    }
+    if let Some(x) = a.until_temperature {
+        if eta.is_none() {
+            return Err(HaffError::range(
+                "--until-temperature",
+                x,
+                "needs --eta or --density (and --alpha)",
+            )
+            .into());
+        }
+        if x >= 1.0 {
+            return Err(HaffError::range(
+                "--until-temperature",
+                x,
+                "the end temperature T/T(0) must be in (0, 1)",
+            )
+            .into());
+        }
+    }
+    let temps = match a.ratios {
+        Some([tr_ts, th_tr]) => Temperatures::new(1.0, tr_ts, tr_ts * th_tr)?,
+        None => Temperatures::new(a.t_s, a.t_r, a.theta)?,
+    };
+    let alphas: Vec<Option<f64>> = match &a.alpha {
+        Some(v) => v.0.iter().copied().map(Some).collect(),
+        None => vec![None],
+    };
+    let sweep = a.xi.0.len() > 1 || a.beta.0.len() > 1 || alphas.len() > 1;
+    if sweep && a.json {
+        return Err(HaffError::range(
+            "--json",
+            "true",
+            "one point only: a sweep (a list or range in --xi, --beta or --alpha) writes CSV",
+        )
+        .into());
+    }
+    let table = match a.d_rs {
+        Some(DrsChoice::Table) => Some(FitTable::read(&a.d_rs_table)?),
+        _ => None,
+    };
+    let mut points = Vec::new();
+    for &xi in &a.xi.0 {
+        for &beta in &a.beta.0 {
+            for &alpha in &alphas {
+                points.push(point(&a, xi, beta, alpha, &temps, eta, table.as_ref())?);
+            }
+        }
+    }
+    if sweep || a.csv || a.out.is_some() {
+        let t = csv_table(&a, &points);
+        match &a.out {
+            Some(p) => {
+                t.write(p)?;
+                eprintln!("wrote {} ({} points)", p.display(), points.len());
+            }
+            None => {
+                use std::io::Write;
+                let mut out = std::io::stdout().lock();
+                out.write_all(t.to_csv().as_bytes())?;
+                out.flush()?;
+            }
+        }
+    } else if a.json {
+        println!("{}", serde_json::to_string_pretty(&json(&points[0]))?);
+    } else {
+        print_text(&points[0]);
+    }
+    Ok(())
+}
+
+/// One point: Eq. (12) by the chosen evaluator, then ζ, the chosen-D_RS Γ̃_o and the
+/// physical times.
+fn point(
+    a: &GammaArgs,
+    xi: f64,
+    beta: f64,
+    alpha: Option<f64>,
+    temps: &Temperatures,
+    eta: Option<f64>,
+    table: Option<&FitTable>,
+) -> anyhow::Result<Point> {
+    let rod = Rod::new(xi)?;
+    let beta = cooling::check_beta(beta)?;
     let sampling = match a.method {
         MethodChoice::Auto => a.samples.is_some(),
         MethodChoice::Quadrature => {
@@ -92,31 +459,81 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
                     samples: n,
                     seed: a.seed,
                 };
-                (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
+                (cooling::gamma_tilde(&rod, beta, temps, m)?, m, true)
             }
-            None => {
-                adaptive_sampling(&rod, beta, &temps, a.sampler, a.seed, a.tol.unwrap_or(1e-4))?
-            }
+            None => adaptive_sampling(&rod, beta, temps, a.sampler, a.seed, a.tol.unwrap_or(1e-4))?,
         }
     } else {
         let m = Method::Quadrature {
             rel_tol: a.tol.unwrap_or(1e-10),
         };
-        (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
+        (cooling::gamma_tilde(&rod, beta, temps, m)?, m, true)
     };
     let seconds = start.elapsed().as_secs_f64();
-    let zeta = a.alpha.map(|al| result.gamma_tilde.scale(1.0 - al * al));
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&json(
-                &a, beta, &temps, &result, method, seconds, zeta, met
-            ))?
-        );
-    } else {
-        print_text(&a, beta, &temps, &result, method, seconds, zeta, met);
-    }
-    Ok(())
+    let zeta = alpha.map(|al| result.gamma_tilde.scale(1.0 - al * al));
+    let chosen = match a.d_rs {
+        None => None,
+        Some(c) => {
+            let (d, source) = match c {
+                DrsChoice::Value(v) => (
+                    Estimate::exact(v),
+                    "--d-rs (given, taken as exact)".to_string(),
+                ),
+                DrsChoice::Table => table
+                    .ok_or_else(|| anyhow::anyhow!("--d-rs table: no table read"))?
+                    .d_rs(&rod, alpha)?,
+            };
+            Some((
+                d,
+                cooling::gamma_tilde_o(beta, result.d_rr, d, method),
+                source,
+            ))
+        }
+    };
+    let physical = match (eta, alpha) {
+        (Some(eta), Some(al)) => {
+            let n = number_density(eta);
+            let chi = chi_carnahan_starling(eta);
+            let c = (1.0 - al * al) * n * chi;
+            let zeta0 = result.gamma_tilde.scale(c);
+            let time = |g: Estimate| {
+                (c > 0.0).then(|| {
+                    Estimate::new(
+                        2.0 / (c * g.value),
+                        2.0 / (c * g.value) * g.relative_error(),
+                    )
+                })
+            };
+            let t0 = time(result.gamma_tilde);
+            let g_o = chosen.as_ref().map_or(result.gamma_tilde_o, |c| c.1);
+            let t_until = t0
+                .zip(a.until_temperature)
+                .map(|(t0, x)| t0.scale(x.powf(-0.5) - 1.0));
+            Some(Physical {
+                eta,
+                n,
+                chi,
+                zeta0,
+                t0,
+                t0_o: time(g_o),
+                t_until,
+            })
+        }
+        _ => None,
+    };
+    Ok(Point {
+        xi,
+        beta,
+        alpha,
+        temps: *temps,
+        result,
+        method,
+        met,
+        seconds,
+        zeta,
+        chosen,
+        physical,
+    })
 }
 
 /// Double the sample count until the relative standard error of Γ̃ is at most `tol`.
@@ -144,25 +561,34 @@ fn adaptive_sampling(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn json(
-    a: &GammaArgs,
-    beta: f64,
-    t: &Temperatures,
-    r: &GammaResult,
-    method: Method,
-    seconds: f64,
-    zeta: Option<Estimate>,
-    met: bool,
-) -> serde_json::Value {
-    let samples = match method {
+fn error_kind(method: Method) -> &'static str {
+    match method {
+        Method::Quadrature { .. } => "quadrature error estimate",
+        Method::Sampling { .. } => "one standard error",
+    }
+}
+
+/// The units of every output of `haff gamma`.
+fn units_line() -> String {
+    format!(
+        "{UNITS_STATEMENT}; zeta = -dlnT/dt in n d^2 sqrt(T/m); zeta0 in sqrt(T(0)/m)/d, times t0, t0_o, t_until in d sqrt(m/T(0)) with T(0) the mixture T of the given temperatures; n in d^-3"
+    )
+}
+
+fn json(p: &Point) -> serde_json::Value {
+    let r = &p.result;
+    let t = &p.temps;
+    let samples = match p.method {
         Method::Sampling { samples, .. } => Some(samples),
         Method::Quadrature { .. } => None,
     };
-    serde_json::json!({
-        "xi": a.xi, "beta": beta, "t_s": t.t_s, "t_r": t.t_r, "theta": t.theta,
-        "t_mixture": t.mixture(beta),
-        "alpha": a.alpha,
+    let v = |e: Option<Estimate>| e.map(|e| e.value);
+    let e = |e: Option<Estimate>| e.map(|e| e.error);
+    let ph = p.physical;
+    let mut base = serde_json::json!({
+        "xi": p.xi, "beta": p.beta, "t_s": t.t_s, "t_r": t.t_r, "theta": t.theta,
+        "t_mixture": t.mixture(p.beta),
+        "alpha": p.alpha,
         "gamma_tilde": r.gamma_tilde.value, "gamma_tilde_err": r.gamma_tilde.error,
         "gamma_tilde_o": r.gamma_tilde_o.value, "gamma_tilde_o_err": r.gamma_tilde_o.error,
         "bracket_rr": r.bracket_rr.value, "bracket_rr_err": r.bracket_rr.error,
@@ -170,34 +596,141 @@ fn json(
         "bracket_ss": r.bracket_ss,
         "d_rr": r.d_rr.value, "d_rr_err": r.d_rr.error,
         "d_rs": r.d_rs.value, "d_rs_err": r.d_rs.error,
-        "zeta": zeta.map(|z| z.value), "zeta_err": zeta.map(|z| z.error),
-        "method": method.name(), "samples_per_bracket": samples, "tolerance_met": met,
-        "error_kind": match method { Method::Quadrature { .. } => "quadrature error estimate", Method::Sampling { .. } => "one standard error" },
-        "seconds": seconds,
-        "units": format!("{UNITS_STATEMENT}; zeta = -dlnT/dt in n d^2 sqrt(T/m)"),
+        "zeta": v(p.zeta), "zeta_err": e(p.zeta),
+        "method": p.method.name(), "samples_per_bracket": samples, "tolerance_met": p.met,
+        "error_kind": error_kind(p.method),
+        "seconds": p.seconds,
+        "units": units_line(),
         "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT,
-    })
+    });
+    let extra = serde_json::json!({
+        "d_rs_chosen": p.chosen.as_ref().map(|c| c.0.value), "d_rs_chosen_err": p.chosen.as_ref().map(|c| c.0.error),
+        "gamma_tilde_o_chosen": p.chosen.as_ref().map(|c| c.1.value), "gamma_tilde_o_chosen_err": p.chosen.as_ref().map(|c| c.1.error),
+        "d_rs_source": p.chosen.as_ref().map(|c| c.2.clone()),
+        "eta": ph.map(|x| x.eta), "n": ph.map(|x| x.n), "chi": ph.map(|x| x.chi),
+        "zeta0": ph.map(|x| x.zeta0.value), "zeta0_err": ph.map(|x| x.zeta0.error),
+        "t0": v(ph.and_then(|x| x.t0)), "t0_err": e(ph.and_then(|x| x.t0)),
+        "t0_o": v(ph.and_then(|x| x.t0_o)), "t0_o_err": e(ph.and_then(|x| x.t0_o)),
+        "t_until": v(ph.and_then(|x| x.t_until)), "t_until_err": e(ph.and_then(|x| x.t_until)),
+    });
+    if let (Some(o), serde_json::Value::Object(x)) = (base.as_object_mut(), extra) {
+        o.extend(x);
+    }
+    base
 }
 
-#[allow(clippy::too_many_arguments)]
-fn print_text(
-    a: &GammaArgs,
-    beta: f64,
-    t: &Temperatures,
-    r: &GammaResult,
-    method: Method,
-    seconds: f64,
-    zeta: Option<Estimate>,
-    met: bool,
-) {
+/// Columns of the CSV of `haff gamma` (one row per point).
+pub const CSV_COLUMNS: [&str; 32] = [
+    "xi",
+    "beta",
+    "alpha",
+    "t_s",
+    "t_r",
+    "theta",
+    "t_mixture",
+    "gamma_tilde [d^2]",
+    "gamma_tilde_err [d^2]",
+    "gamma_tilde_o [d^2]",
+    "gamma_tilde_o_err [d^2]",
+    "d_rr [d^2]",
+    "d_rr_err [d^2]",
+    "d_rs [d^2]",
+    "d_rs_err [d^2]",
+    "zeta [n d^2 sqrt(T/m)]",
+    "zeta_err [n d^2 sqrt(T/m)]",
+    "d_rs_chosen [d^2]",
+    "d_rs_chosen_err [d^2]",
+    "gamma_tilde_o_chosen [d^2]",
+    "gamma_tilde_o_chosen_err [d^2]",
+    "eta",
+    "n [d^-3]",
+    "chi",
+    "zeta0 [sqrt(T0/m)/d]",
+    "zeta0_err [sqrt(T0/m)/d]",
+    "t0 [d sqrt(m/T0)]",
+    "t0_err [d sqrt(m/T0)]",
+    "t0_o [d sqrt(m/T0)]",
+    "t0_o_err [d sqrt(m/T0)]",
+    "t_until [d sqrt(m/T0)]",
+    "t_until_err [d sqrt(m/T0)]",
+];
+
+fn csv_table(a: &GammaArgs, points: &[Point]) -> Table {
+    let mut t = Table::new(CSV_COLUMNS);
+    t.comment(format!(
+        "{} — cooling coefficient Gamma~ of Eq. (12) and what follows from it",
+        crate::provenance::program()
+    ));
+    t.comment(format!(
+        "command: haff {}",
+        std::env::args().skip(1).collect::<Vec<_>>().join(" ")
+    ));
+    t.comment(format!("seed: {} (sampling only)", a.seed));
+    t.comment(format!("units: {}", units_line()));
+    let kind = points.first().map_or("", |p| error_kind(p.method));
+    t.comment(format!(
+        "method: {}; errors (*_err) are {kind}s; values rounded to the second significant digit of their error; zeta = (1-alpha^2) Gamma~; zeta0 = (1-alpha^2) n chi(eta) Gamma~ sqrt(T0/m), chi Carnahan-Starling; t0 = 2/zeta0 (Haff: T/T0 = (1+t/t0)^-2 at the given ratios, exact when they are the cooling state's), t0_o the same with Gamma~_o (the chosen D_RS when given: the DEM's tau = t/t0_o); t_until = t0 ((T/T0)^-1/2 - 1); empty where not asked for",
+        points.first().map_or(String::new(), |p| p.method.name())
+    ));
+    if let Some(c) = points.first().and_then(|p| p.chosen.as_ref()) {
+        t.comment(format!("d_rs_chosen from {}", c.2));
+    }
+    for p in points {
+        let r = &p.result;
+        let m = |e: Estimate| measured(Some(e.value), Some(e.error));
+        let mo = |e: Option<Estimate>| measured(e.map(|e| e.value), e.map(|e| e.error));
+        let eo = |e: Option<Estimate>| error(e.map(|e| e.error));
+        let ph = p.physical;
+        let _ = t.push(vec![
+            cell(Some(p.xi)),
+            cell(Some(p.beta)),
+            cell(p.alpha),
+            cell(Some(p.temps.t_s)),
+            cell(Some(p.temps.t_r)),
+            cell(Some(p.temps.theta)),
+            cell(Some(p.temps.mixture(p.beta))),
+            m(r.gamma_tilde),
+            error(Some(r.gamma_tilde.error)),
+            m(r.gamma_tilde_o),
+            error(Some(r.gamma_tilde_o.error)),
+            m(r.d_rr),
+            error(Some(r.d_rr.error)),
+            m(r.d_rs),
+            error(Some(r.d_rs.error)),
+            mo(p.zeta),
+            eo(p.zeta),
+            mo(p.chosen.as_ref().map(|c| c.0)),
+            eo(p.chosen.as_ref().map(|c| c.0)),
+            mo(p.chosen.as_ref().map(|c| c.1)),
+            eo(p.chosen.as_ref().map(|c| c.1)),
+            cell(ph.map(|x| x.eta)),
+            cell(ph.map(|x| x.n)),
+            cell(ph.map(|x| x.chi)),
+            mo(ph.map(|x| x.zeta0)),
+            eo(ph.map(|x| x.zeta0)),
+            mo(ph.and_then(|x| x.t0)),
+            eo(ph.and_then(|x| x.t0)),
+            mo(ph.and_then(|x| x.t0_o)),
+            eo(ph.and_then(|x| x.t0_o)),
+            mo(ph.and_then(|x| x.t_until)),
+            eo(ph.and_then(|x| x.t_until)),
+        ]);
+    }
+    t
+}
+
+fn print_text(p: &Point) {
+    let (t, r, beta) = (&p.temps, &p.result, p.beta);
     println!(
-        "haff gamma: ξ = {}, β = {}, T_S = {}, T_R = {}, θ = {} (mixture T = {})",
-        a.xi,
+        "haff gamma: ξ = {}, β = {}, T_S = {}, T_R = {}, θ = {} (mixture T = {}; T_R/T_S = {}, θ/T_R = {})",
+        p.xi,
         beta,
         t.t_s,
         t.t_r,
         t.theta,
-        t.mixture(beta)
+        t.mixture(beta),
+        t.t_r / t.t_s,
+        t.theta / t.t_r
     );
     let w = |e: Estimate| with_error(e.value, e.error);
     println!("  Γ̃        = {} d^2   (Eq. 12)", w(r.gamma_tilde));
@@ -209,14 +742,52 @@ fn print_text(
     println!("  ⟨Φ_RS⟩    = {} d^2", w(r.bracket_rs));
     println!("  ⟨1⟩_SS    = {} d^2", with_error(r.bracket_ss, 0.0));
     println!("  D_RR      = {} d^2", w(r.d_rr));
-    println!("  D_RS      = {} d^2", w(r.d_rs));
-    if let (Some(z), Some(al)) = (zeta, a.alpha) {
+    println!("  D_RS      = {} d^2   (mean field)", w(r.d_rs));
+    if let Some((d, g, source)) = &p.chosen {
+        println!("  D_RS      = {} d^2   (chosen: {source})", w(*d));
+        println!("  Γ̃_o      = {} d^2   (Eq. 15 with the chosen D_RS)", w(*g));
+    }
+    if let (Some(z), Some(al)) = (p.zeta, p.alpha) {
         println!(
             "  ζ         = {} n d^2 sqrt(T/m)   (−d ln T/dt = (1−α²) Γ̃, α = {al})",
             w(z)
         );
     }
-    let kind = match method {
+    if let Some(ph) = p.physical {
+        println!(
+            "  n         = {} d^-3 (η = {}), χ(η) = {} (Carnahan–Starling)",
+            ph.n, ph.eta, ph.chi
+        );
+        println!(
+            "  ζ(0)      = {} sqrt(T(0)/m)/d   ((1−α²) n χ Γ̃ √(T(0)/m), T(0) = the mixture T above)",
+            w(ph.zeta0)
+        );
+        match ph.t0 {
+            Some(t0) => println!(
+                "  t₀        = {} d sqrt(m/T(0))   (Haff: T/T(0) = (1 + t/t₀)^−2, t₀ = 2/ζ(0); exact when the ratios are the cooling state's, see haff hcs)",
+                w(t0)
+            ),
+            None => println!("  t₀        = ∞ (α = 1: no cooling)"),
+        }
+        if let Some(t0o) = ph.t0_o {
+            println!(
+                "  t₀,o      = {} d sqrt(m/T(0))   (with Γ̃_o{}: the DEM's τ = t/t₀,o)",
+                w(t0o),
+                if p.chosen.is_some() {
+                    " of the chosen D_RS"
+                } else {
+                    ""
+                }
+            );
+        }
+        if let Some(tu) = ph.t_until {
+            println!(
+                "  t(T/T(0)) = {} d sqrt(m/T(0))   (t₀ ((T/T(0))^−1/2 − 1))",
+                w(tu)
+            );
+        }
+    }
+    let kind = match p.method {
         Method::Quadrature { .. } => "quadrature error estimates".to_string(),
         Method::Sampling { samples, .. } => {
             format!("one standard error, {samples} points per bracket")
@@ -224,11 +795,32 @@ fn print_text(
     };
     println!(
         "  method {}, errors are {kind}; {:.3} ms",
-        method.name(),
-        seconds * 1e3
+        p.method.name(),
+        p.seconds * 1e3
     );
-    if !met {
+    if !p.met {
         println!("  note: the sampler stopped at its sample cap before reaching --tol");
     }
-    println!("  units: {UNITS_STATEMENT}");
+    println!("  units: {}", units_line());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Values, parse};
+
+    #[test]
+    fn lists_and_ranges() {
+        let v = |s| Values::parse(s, parse::aspect_ratio).map(|v| v.0);
+        assert_eq!(v("3").unwrap(), vec![3.0]);
+        assert_eq!(v("1.5,2,3").unwrap(), vec![1.5, 2.0, 3.0]);
+        assert_eq!(v("1.25:2:0.25").unwrap(), vec![1.25, 1.5, 1.75, 2.0]);
+        // 0.1 steps print as the decimals a user typed
+        let b = Values::parse("0:0.3:0.1", parse::unit_interval).unwrap().0;
+        assert_eq!(b, vec![0.0, 0.1, 0.2, 0.3]);
+        for bad in ["0.5", "1:2:0", "2:1:0.5", "1:2", "1,x"] {
+            assert!(v(bad).is_err(), "{bad}");
+        }
+        assert!(v("1:0.9:0.1").unwrap_err().contains("stop"));
+        assert!(v("0.5:2:0.5").unwrap_err().contains(">= 1"));
+    }
 }
