@@ -107,13 +107,13 @@ fn parse_ratios(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// Arguments of `haff gamma`.
+/// Arguments of `haff gamma`. A list (`--beta 0,0.5,1`) or range (`--xi 1.25:4:0.25`) in
+/// `--xi`, `--beta` or `--alpha` computes every combination and writes one CSV (stdout or
+/// `--out`) with the numbers of the single-point calls.
 #[derive(Debug, clap::Args)]
-#[command(
-    after_long_help = "Sweeps: a list (--beta 0,0.5,1) or range (--xi 1.25:4:0.25) in --xi, --beta or --alpha computes every combination and writes one CSV (stdout or --out) with the same numbers as the single-point calls."
-)]
 pub struct GammaArgs {
-    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1; a list a,b,c or a range start:stop:step sweeps.
+    /// Rod aspect ratio ξ = (l + 2r)/(2r), >= 1; a list a,b,c or a range start:stop:step
+    /// sweeps every combination with --beta and --alpha and writes CSV.
     #[arg(long, value_parser = |s: &str| Values::parse(s, parse::aspect_ratio))]
     pub xi: Values,
     /// Rod number fraction β = N_R/N, in [0, 1]; a list or range sweeps.
