@@ -4,7 +4,8 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use haff::geometry::Rod;
-use haff::theory::hcs::{self, EvolveOptions, HcsOptions};
+use haff::theory::evolution::{self, EvolveOptions};
+use haff::theory::hcs::{self, HcsOptions};
 use haff::theory::partial::{self, NodeSet};
 use haff::theory::{Method, Temperatures};
 use std::hint::black_box;
@@ -75,11 +76,11 @@ fn evolve(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("xi3_beta0.5_alpha0.9_to_T0.01", |b| {
         b.iter(|| {
-            hcs::evolve(
+            evolution::evolve(
                 &nodes,
                 0.5,
                 0.9,
-                hcs::paper_start(0.5),
+                evolution::paper_start(0.5),
                 EvolveOptions::default(),
             )
             .unwrap()

@@ -3,14 +3,17 @@
 //! same tables; shards joined by `--merge` equal the unsharded sweep; the CLI rejects bad
 //! input with one line and status 2.
 
+mod support;
+
 use haff::calibrate::analysis::AnalysisOptions;
 use haff::calibrate::figures;
 use haff::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
-use haff::calibrate::sweep::{self, Grid, Shard};
+use haff::calibrate::sweep;
+use haff::calibrate::{Grid, Shard, calibration, tables};
 use haff::table::Table;
 use std::path::Path;
-use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use support::haff_in as haff;
 
 /// Unsorted on purpose: directory names ("xi2.5_…" < "xi2_…") and numbers order differently.
 fn small_grid() -> Grid {
@@ -32,10 +35,10 @@ fn sweep_to(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (
 fn merge(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (String, String) {
     let o = AnalysisOptions::default();
     let loaded = sweep::load_runs(&grid.scenes(), runs, &o).unwrap();
-    let cal = sweep::calibrate(grid, &loaded, &o, &runner.name(), None).unwrap();
-    sweep::write_tables(&cal, out).unwrap();
+    let cal = calibration::calibrate(grid, &loaded, &o, &runner.name(), None).unwrap();
+    tables::write_tables(&cal, out).unwrap();
     figures::write_all(&cal, &loaded, &out.join("figures"), None, &[]).unwrap();
-    let [f, p] = sweep::table_paths(out);
+    let [f, p] = tables::table_paths(out);
     (
         std::fs::read_to_string(f).unwrap(),
         std::fs::read_to_string(p).unwrap(),
@@ -319,14 +322,6 @@ fn process_runner_builds_the_dem_command_line() {
         a,
         "dem --n 512 --beta 0.25 --xi 3 --alpha 0.9 --eta 0.007 --seed 1 --until-temperature 0.05 --damping contact-mass --out runs/x --quiet --outputs 50 --resume --backend cpu"
     );
-}
-
-fn haff(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
 }
 
 /// The command line: sharded runs then `--merge` give the tables of the unsharded run;

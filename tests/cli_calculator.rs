@@ -1,14 +1,9 @@
 //! The calculator's command line: JSON output, one-line errors with exit code 2, and
 //! atomic table output.
 
-use std::process::Command;
+mod support;
 
-fn haff(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .output()
-        .expect("run haff")
-}
+use support::haff;
 
 #[test]
 fn gamma_json_has_the_documented_keys_and_consistent_numbers() {

@@ -1,13 +1,11 @@
 //! `haff dem` on the command line: bad scenes give one-line errors naming the field and
 //! exit with status 2; a short run writes the time series and run.json.
 
-use std::process::Command;
+mod support;
 
+/// Exit status and standard error of `haff args`.
 fn haff(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .output()
-        .unwrap();
+    let o = support::haff(args);
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stderr).into_owned(),

@@ -2,6 +2,8 @@
 //! with contact-mass damping the normal contact velocity after/before is −α, and the
 //! linear and angular momenta are conserved.
 
+mod support;
+
 use haff::dem::contact::{Body, geometry};
 use haff::dem::cpu::CpuSystem;
 use haff::dem::scene::damping_coefficient;
@@ -10,20 +12,8 @@ use haff::geometry::Rod;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::PI;
+use support::unit;
 
-fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v: [f64; 3] = [
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        ];
-        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if n > 0.1 && n < 1.0 {
-            return [v[0] / n, v[1] / n, v[2] / n];
-        }
-    }
-}
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

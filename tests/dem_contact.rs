@@ -3,6 +3,8 @@
 //! exactly crossing and near-parallel capsules are checked against exact constructions in
 //! `geometry::segment` instead).
 
+mod support;
+
 use haff::dem::contact::{Body, geometry};
 use haff::geometry::Rod;
 use nalgebra::{Isometry3, Point3};
@@ -10,20 +12,7 @@ use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Capsule};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-
-fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v: [f64; 3] = [
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        ];
-        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if n > 0.1 && n < 1.0 {
-            return [v[0] / n, v[1] / n, v[2] / n];
-        }
-    }
-}
+use support::unit;
 
 #[test]
 fn contacts_agree_with_parry() {
@@ -207,4 +196,134 @@ fn contacts_agree_with_parry() {
         checked >= 10_000 && near_parallel > 500,
         "{checked} pairs checked, {near_parallel} near-parallel"
     );
+}
+
+mod soft_collision_rule {
+    //! Invariants of the soft collision rule ([`pair_force`]) over arbitrary overlapping
+    //! pairs of every kind, velocities and spins (property tests).
+    use haff::dem::contact::{Body, ContactLaw, geometry, pair_force};
+    use haff::dem::scene::{Scene, restitution};
+    use haff::dem::state::Damping;
+    use proptest::prelude::*;
+
+    fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+    fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    }
+    fn unit_from(c: f64, phi: f64) -> [f64; 3] {
+        let r = (1.0 - c * c).max(0.0).sqrt();
+        [r * phi.cos(), r * phi.sin(), c]
+    }
+    fn unit() -> impl Strategy<Value = [f64; 3]> {
+        (-1.0..=1.0f64, 0.0..std::f64::consts::TAU).prop_map(|(c, p)| unit_from(c, p))
+    }
+    fn vec3(r: f64) -> impl Strategy<Value = [f64; 3]> {
+        proptest::array::uniform3(-r..r)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 512,
+            // overlapping pairs are a fraction (≥ 0.3 for SS) of the drawn offsets
+            max_global_rejects: 100_000,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
+
+        /// For any overlapping pair (SS, RS, RR at ξ = 3), any velocities and spins ⊥ the
+        /// axes and either damping model:
+        /// - total force and the total torque about `x_a` vanish (momentum and angular
+        ///   momentum are conserved: frictionless forces act along the normal through the
+        ///   closest points);
+        /// - the power of the contact forces `F·(v_b − v_a) + τ_a·ω_a + τ_b·ω_b` is `f v_n`
+        ///   and the dashpot's part `(f − kδ) v_n = −γ v_n²` is never positive (zero at α = 1);
+        /// - with contact-mass damping `γ` belongs to the contact's own effective mass
+        ///   `1/μ = 2/m + |a_a × n|²/I + |a_b × n|²/I`: a linear spring–dashpot of that mass
+        ///   has restitution exactly `α` (the contract of `crate::dem`).
+        /// Tolerances: f64 round-off of sums of O(|f|·10) products, 1e-12 relative.
+        #[test]
+        fn conserves_momenta_dissipates_and_restitutes_alpha(
+            kind in 0usize..3,
+            ua in unit(),
+            ub in unit(),
+            off in vec3(1.2),
+            va in vec3(3.0), vb in vec3(3.0),
+            wa in vec3(3.0), wb in vec3(3.0),
+            alpha in prop_oneof![Just(1.0), 0.5..1.0f64],
+            reduced in proptest::bool::ANY,
+        ) {
+            let scene = Scene {
+                n: 64,
+                beta: 0.5,
+                xi: 3.0,
+                alpha,
+                damping: if reduced { Damping::ReducedMass } else { Damping::ContactMass },
+                until_time: Some(1.0),
+                ..Scene::default()
+            };
+            let m = scene.model().unwrap();
+            let law = ContactLaw::new(&m);
+            // spin ⊥ axis (rods have none about their axis)
+            let perp = |w: [f64; 3], u: [f64; 3]| {
+                let c = dot(w, u);
+                [w[0] - c * u[0], w[1] - c * u[1], w[2] - c * u[2]]
+            };
+            let body = |rod: bool, x: [f64; 3], v: [f64; 3], u: [f64; 3], w: [f64; 3]| Body {
+                x,
+                v,
+                u,
+                w: if rod { perp(w, u) } else { [0.0; 3] },
+                half_len: if rod { m.rod_half_length } else { 0.0 },
+                radius: if rod { m.rod_radius } else { m.sphere_radius },
+                rod,
+            };
+            let c = [0.5 * m.box_len; 3];
+            let a = body(kind == 2, c, va, ua, wa);
+            let b = body(kind >= 1, [c[0] + off[0], c[1] + off[1], c[2] + off[2]], vb, ub, wb);
+            let g = geometry(&a, &b, m.box_len);
+            prop_assume!(g.overlap > 0.0 && g.dist > 1e-9);
+            let p = pair_force(&a, &b, m.box_len, &law).unwrap();
+            let f = p.force;
+            let fmag = dot(f, f).sqrt();
+            let scale = fmag * 10.0 + 1e-300;
+            // rate of angular momentum about x_a: D × F + τ_a + τ_b, D = x_b − x_a (the
+            // torques are about each body's centre; −F acts on a)
+            let lb = cross(off, f);
+            for i in 0..3 {
+                let l = p.torque_a[i] + lb[i] + p.torque_b[i];
+                prop_assert!(l.abs() <= 1e-12 * scale, "angular momentum {i}: {l:e}");
+            }
+            // power
+            let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
+            let power = dot(f, dv) + dot(p.torque_a, a.w) + dot(p.torque_b, b.w);
+            let fsign = dot(f, g.normal);
+            let vscale = 3.0 * 3f64.sqrt() * (2.0 + 2.0 * m.rod_half_length);
+            prop_assert!(
+                (power - fsign * p.vn).abs() <= 1e-12 * scale * vscale,
+                "power {power:e} vs f v_n {:e}",
+                fsign * p.vn
+            );
+            let dashpot = (fsign - m.stiffness * p.overlap) * p.vn;
+            let tol = 1e-12 * m.stiffness * p.overlap * p.vn.abs() * 10.0;
+            prop_assert!(dashpot <= tol, "dashpot power {dashpot:e} > 0");
+            if alpha == 1.0 {
+                prop_assert!(dashpot.abs() <= tol, "elastic dashpot power {dashpot:e}");
+            } else if !reduced && p.vn.abs() > 1e-3 {
+                let la = if a.rod { cross(g.arm_a, g.normal) } else { [0.0; 3] };
+                let lb = if b.rod { cross(g.arm_b, g.normal) } else { [0.0; 3] };
+                let inv_mu = 2.0 + (dot(la, la) + dot(lb, lb)) / m.rod_inertia;
+                let gamma = (m.stiffness * p.overlap - fsign) / p.vn;
+                let e = restitution(m.stiffness, 1.0 / inv_mu, gamma);
+                // γ from a difference of kδ and f: relative round-off ε kδ / (γ |v_n|)
+                let rel = 1e-13 * m.stiffness * p.overlap / (gamma * p.vn.abs()) + 1e-12;
+                prop_assert!((e - alpha).abs() <= rel, "restitution {e} for α = {alpha}");
+            }
+        }
+    }
 }

@@ -1,9 +1,11 @@
 //! The SVG figures: well-formed XML, one legend entry per expected series, axis labels
 //! with units, and the hooks for predicted ratios and mean-field curves.
 
+use haff::calibrate::Grid;
+use haff::calibrate::calibration::Predictions;
 use haff::calibrate::figures;
 use haff::calibrate::runner::MeanFieldRunner;
-use haff::calibrate::sweep::{Grid, Predictions, run_scenes};
+use haff::calibrate::sweep::run_scenes;
 use haff::plot::{self, Figure, Series, Style};
 use haff::table::Table;
 use std::path::Path;

@@ -2,9 +2,11 @@
 //! behind each [`crate::plot`] function, read from `d_rs_fit.csv`, the runs directory and,
 //! when given, predicted ratios and mean-field curves (issue 5's `hcs`/`evolve`).
 
+use super::calibration::{Calibration, Predictions};
 use super::fit::{gamma_o, number_density};
 use super::runner::SceneSpec;
-use super::sweep::{Calibration, DONE_MARKER, LoadedRun, Predictions, fit_table};
+use super::sweep::{DONE_MARKER, LoadedRun};
+use super::tables::fit_table;
 use super::timeseries::{Ratio, Timeseries};
 use crate::geometry::Rod;
 use crate::plot::{self, Curve, ErrorCurve};
@@ -71,7 +73,7 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
 }
 
 /// Every finished run under `runs` (marker `calibrate.done`), in the order of
-/// [`super::sweep::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
+/// [`super::grid::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
 /// optionally only those with `n` particles and the given damping.
 pub fn scan_runs(
     runs: &Path,
@@ -101,7 +103,7 @@ fn label(s: &SceneSpec) -> String {
     format!("ξ={} β={} α={}", s.xi, s.beta, s.alpha)
 }
 
-/// Order runs as [`super::sweep::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
+/// Order runs as [`super::grid::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
 /// then N, η, end temperature (numerically, unlike directory names).
 pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
     let key = |s: &SceneSpec| {

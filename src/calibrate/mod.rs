@@ -7,15 +7,18 @@
 //! synthetic mean-field gas), so this module never assumes the DEM's Rust API.
 
 pub mod analysis;
+pub mod calibration;
 pub mod figures;
 pub mod fit;
+pub mod grid;
 pub mod homogeneous;
 pub mod plateau;
 pub mod runner;
 pub mod stats;
 pub mod sweep;
+pub mod tables;
 pub mod timeseries;
 
+pub use grid::{Grid, Shard};
 pub use runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
-pub use sweep::{Grid, Shard};
 pub use timeseries::{Ratio, Timeseries};

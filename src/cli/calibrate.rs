@@ -5,9 +5,11 @@
 use super::parse;
 use crate::HaffError;
 use crate::calibrate::analysis::AnalysisOptions;
+use crate::calibrate::calibration::{self, Predictions};
 use crate::calibrate::figures;
+use crate::calibrate::grid::{self, Grid, Shard};
 use crate::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner};
-use crate::calibrate::sweep::{self, Grid, Predictions, Shard};
+use crate::calibrate::{sweep, tables};
 use crate::dem::state::Damping;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -147,7 +149,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         DampingChoice::ContactMass => Damping::ContactMass,
         DampingChoice::ReducedMass => Damping::ReducedMass,
     };
-    sweep::check_grid(&g)?;
+    grid::check_grid(&g)?;
     Ok(g.normalized())
 }
 
@@ -211,9 +213,9 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         ..AnalysisOptions::default()
     };
     let loaded = sweep::load_runs(&all, &a.runs, &o)?;
-    let cal = sweep::calibrate(&g, &loaded, &o, &runner.name(), predictions.as_ref())?;
-    sweep::write_tables(&cal, &a.out)?;
-    for p in sweep::table_paths(&a.out) {
+    let cal = calibration::calibrate(&g, &loaded, &o, &runner.name(), predictions.as_ref())?;
+    tables::write_tables(&cal, &a.out)?;
+    for p in tables::table_paths(&a.out) {
         println!("wrote {}", p.display());
     }
     if !a.no_figures {

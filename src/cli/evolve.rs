@@ -4,7 +4,7 @@
 use super::parse;
 use crate::geometry::Rod;
 use crate::theory::Temperatures;
-use crate::theory::hcs::{self, EvolveOptions};
+use crate::theory::evolution::{self, EvolveOptions};
 use crate::theory::partial::NodeSet;
 use crate::units::UNITS_STATEMENT;
 use std::fmt::Write;
@@ -79,7 +79,7 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         );
     }
     let rod = Rod::new(a.xi)?;
-    let paper = hcs::paper_start(a.beta);
+    let paper = evolution::paper_start(a.beta);
     let start = Temperatures::new(
         a.t_s0.unwrap_or(paper.t_s),
         a.t_r0.unwrap_or(paper.t_r),
@@ -114,7 +114,7 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
     });
     let goal = a.until_temperature.ln();
     let mut last_draw = std::time::Instant::now();
-    let ev = hcs::evolve_with_progress(&nodes, a.beta, a.alpha, start, opts, |p| {
+    let ev = evolution::evolve_with_progress(&nodes, a.beta, a.alpha, start, opts, |p| {
         if let Some(b) = &bar {
             if last_draw.elapsed().as_millis() >= 100 {
                 last_draw = std::time::Instant::now();

@@ -2,8 +2,8 @@
 //! alone (paper Figs. 3–7, and the calculator's speed against error).
 
 use super::calibrate::DampingChoice;
+use crate::calibrate::calibration::Predictions;
 use crate::calibrate::figures;
-use crate::calibrate::sweep::Predictions;
 use crate::calibrate::timeseries::Timeseries;
 use crate::dem::state::Damping;
 use crate::table::Table;

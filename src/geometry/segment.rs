@@ -106,6 +106,7 @@ pub fn segment_closest(d: [f64; 3], u1: [f64; 3], l1: f64, u2: [f64; 3], l2: f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -224,6 +225,95 @@ mod tests {
                 "phi {phi}: {}",
                 p.dist
             );
+        }
+    }
+
+    /// A unit vector from the cosine of its polar angle and its azimuth.
+    fn unit_from(c: f64, phi: f64) -> [f64; 3] {
+        let r = (1.0 - c * c).max(0.0).sqrt();
+        [r * phi.cos(), r * phi.sin(), c]
+    }
+
+    /// Two axes: independent, or the second within `tilt` rad of `±u1` (the parallel and
+    /// near-parallel branches, which independent draws never reach).
+    fn axes() -> impl Strategy<Value = ([f64; 3], [f64; 3])> {
+        let u = (-1.0..=1.0f64, 0.0..std::f64::consts::TAU).prop_map(|(c, p)| unit_from(c, p));
+        let independent = (u.clone(), u.clone());
+        let tilt = prop_oneof![Just(0.0), Just(1e-9), Just(1e-7), Just(1e-4)];
+        let near = (u.clone(), u, tilt, proptest::bool::ANY).prop_map(|(u1, w, t, flip)| {
+            let sign = if flip { -1.0 } else { 1.0 };
+            let v = [
+                sign * u1[0] + t * w[0],
+                sign * u1[1] + t * w[1],
+                sign * u1[2] + t * w[2],
+            ];
+            let n = dot(v, v).sqrt();
+            (u1, [v[0] / n, v[1] / n, v[2] / n])
+        });
+        prop_oneof![independent, near]
+    }
+
+    /// A half-length: a point (0) or a segment up to 2 d.
+    fn half_len() -> impl Strategy<Value = f64> {
+        prop_oneof![1 => Just(0.0), 4 => 0.0..2.0f64]
+    }
+
+    proptest! {
+        // 1024 cases (about 10 ms); failures are shrunk and printed, not written to a file
+        // (the repository's top level is fixed).
+        #![proptest_config(ProptestConfig {
+            cases: 1024,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
+
+        /// The KKT conditions of the convex problem `min Q(s₁, s₂)` on the box hold at the
+        /// returned parameters: with the gap `g = D + s₂u₂ − s₁u₁`, `∂Q/∂s₁ = −2 g·u₁` and
+        /// `∂Q/∂s₂ = 2 g·u₂` vanish where `sᵢ` is inside `(−Lᵢ, Lᵢ)` and point out of the box
+        /// where it is at a bound. Tolerance: f64 round-off of dot products of O(1) vectors
+        /// (`|D| ≤ 3√3`, `L ≤ 2`), 1e-12; in the parallel branch (`1 − b² < PARALLEL_EPS`)
+        /// the midpoint of the overlap is optimal only up to the tilt `φ = |u₁ × u₂|`:
+        /// `|g·uᵢ|` may be `φ (2|D| + L₁ + L₂)` more (the gradient of `Q` changes by at most
+        /// `φ` times the lengths it multiplies).
+        #[test]
+        fn closest_points_satisfy_kkt(
+            (u1, u2) in axes(),
+            d in proptest::array::uniform3(-3.0..3.0f64),
+            l1 in half_len(),
+            l2 in half_len(),
+        ) {
+            let p = segment_closest(d, u1, l1, u2, l2);
+            prop_assert!(p.s1.abs() <= l1 && p.s2.abs() <= l2, "{p:?} outside the box");
+            let b = dot(u1, u2);
+            // the tilt from |u₁ × u₂| (1 − b² loses it below φ ~ 1e-8)
+            let c = [
+                u1[1] * u2[2] - u1[2] * u2[1],
+                u1[2] * u2[0] - u1[0] * u2[2],
+                u1[0] * u2[1] - u1[1] * u2[0],
+            ];
+            let slack = if 1.0 - b * b < PARALLEL_EPS {
+                dot(c, c).sqrt() * (2.0 * dot(d, d).sqrt() + l1 + l2)
+            } else {
+                0.0
+            };
+            let tol = 1e-12 + slack;
+            // half gradients: ∂Q/∂s₁ / 2 and ∂Q/∂s₂ / 2
+            let g1 = -dot(p.gap, u1);
+            let g2 = dot(p.gap, u2);
+            let kkt = |s: f64, h: f64, grad: f64| {
+                if h == 0.0 {
+                    s == 0.0
+                } else if s >= h {
+                    grad <= tol
+                } else if s <= -h {
+                    grad >= -tol
+                } else {
+                    grad.abs() <= tol
+                }
+            };
+            prop_assert!(kkt(p.s1, l1, g1), "s1 = {} of ±{l1}: ∂Q/∂s1/2 = {g1:e}", p.s1);
+            prop_assert!(kkt(p.s2, l2, g2), "s2 = {} of ±{l2}: ∂Q/∂s2/2 = {g2:e}", p.s2);
+            prop_assert!((p.dist - dot(p.gap, p.gap).sqrt()).abs() == 0.0);
         }
     }
 }

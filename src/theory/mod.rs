@@ -9,7 +9,9 @@
 
 pub mod brackets;
 pub mod cooling;
+pub mod dormand_prince;
 pub mod estimate;
+pub mod evolution;
 pub mod hcs;
 pub mod partial;
 pub mod reference;

@@ -1,0 +1,175 @@
+//! The calibration tables `d_rs_fit.csv` and `plateaus.csv`, written through
+//! [`crate::table`].
+
+use super::calibration::Calibration;
+use super::fit::chi_carnahan_starling;
+use super::timeseries::Ratio;
+use crate::table::{Table, cell, error, measured, num, theory};
+use std::path::{Path, PathBuf};
+
+fn header(t: &mut Table, c: &Calibration, what: &str, method: &str) {
+    t.comment(format!("haff {} — {what}", env!("CARGO_PKG_VERSION")));
+    t.comment(format!(
+        "units: {}; time in d sqrt(m/T0); temperatures in T0 = T(0)",
+        crate::units::UNITS_STATEMENT
+    ));
+    t.comment(format!("method: {method}"));
+    t.comment(c.grid.describe());
+    t.comment(format!(
+        "runner: {}; chi(eta) {} (Carnahan-Starling, enters tau as n chi); plateau test: {} blocks, {} standard errors, flat below {} relative drift; homogeneous end: run.json/flag, else slope of T^-1/2 departing by {}",
+        c.runner,
+        if c.options.chi { format!("on, chi = {}", chi_carnahan_starling(c.grid.eta)) } else { "off".into() },
+        c.options.plateau.blocks,
+        c.options.plateau.k_sigma,
+        c.options.plateau.rel_tol,
+        c.options.homogeneous.departure
+    ));
+}
+
+/// `d_rs_fit.csv`: the fitted `D_RS` per (ξ, α) over all β (`beta = all`) and per β.
+pub fn fit_table(c: &Calibration) -> Table {
+    let a_ss = crate::theory::brackets::ss();
+    let mut t = Table::new([
+        "xi",
+        "alpha",
+        "beta",
+        "seeds",
+        "points",
+        "d_rs_fit [d^2]",
+        "d_rs_fit_err [d^2]",
+        "d_rs_curvature_err [d^2]",
+        "d_rs_seed_err [d^2]",
+        "d_rs_exact [d^2]",
+        "d_rr [d^2]",
+        "d_rs_fit_over_exact",
+        "d_rs_fit_over_a_ss",
+        "d_rs_exact_over_a_ss",
+        "d_rr_over_a_ss",
+        "chi",
+        "residual_rms [ln T]",
+    ]);
+    header(
+        &mut t,
+        c,
+        "D_RS fitted to the Haff collapse T/T(0) = (1+tau)^-2 (paper Sec. IV, Fig. 7)",
+        "argmin Brent minimisation of sum (ln T/T(0) + 2 ln(1+tau))^2 over the homogeneous window; tau = (1-alpha^2)/2 n chi Gamma_o(D_RR exact, D_RS) sqrt(T0/m) t, Eq. (15); d_rs_fit_err = max(seed spread, curvature error); empty where D_RS is not constrained (beta = 1); a_ss = <1>_SS = 4 pi d^2",
+    );
+    let chi = if c.options.chi {
+        chi_carnahan_starling(c.grid.eta)
+    } else {
+        1.0
+    };
+    for f in &c.fits {
+        let d = f.fit.map(|x| x.d_rs);
+        t.rows.push(vec![
+            num(f.xi),
+            num(f.alpha),
+            f.beta.map_or("all".into(), num),
+            f.seeds.to_string(),
+            f.fit.map_or(String::new(), |x| x.points.to_string()),
+            measured(d, f.error()),
+            error(f.error()),
+            error(f.fit.map(|x| x.curvature_error)),
+            error(f.seed_error),
+            theory(f.d_rs_exact),
+            theory(f.d_rr),
+            measured(
+                d.map(|d| d / f.d_rs_exact),
+                f.error().map(|e| e / f.d_rs_exact),
+            ),
+            measured(d.map(|d| d / a_ss), f.error().map(|e| e / a_ss)),
+            theory(f.d_rs_exact / a_ss),
+            theory(f.d_rr / a_ss),
+            theory(chi),
+            error(f.fit.map(|x| x.residual_rms)),
+        ]);
+    }
+    t
+}
+
+/// `plateaus.csv`: plateau ratios per (ξ, β, α) with the parameter-free cooling test.
+pub fn plateau_table(c: &Calibration) -> Table {
+    let mut cols = vec![
+        "xi".to_string(),
+        "beta".into(),
+        "alpha".into(),
+        "seeds".into(),
+    ];
+    for r in Ratio::ALL {
+        let k = r.key();
+        cols.extend([
+            k.to_string(),
+            format!("{k}_err"),
+            format!("{k}_status"),
+            format!("{k}_start [d sqrt(m/T0)]"),
+            format!("{k}_equipartition"),
+            format!("{k}_predicted"),
+        ]);
+    }
+    cols.extend(
+        [
+            "homogeneous_end [d sqrt(m/T0)]",
+            "homogeneous_end_source",
+            "gamma_measured [d^2]",
+            "gamma_measured_err [d^2]",
+            "gamma_eq12_at_plateau [d^2]",
+            "gamma_o_exact [d^2]",
+            "gamma_measured_over_eq12",
+        ]
+        .map(String::from),
+    );
+    let mut t = Table::new(cols);
+    header(
+        &mut t,
+        c,
+        "plateaus of T_R/T_S, theta/T_R, T_R/T (paper Figs. 3-5) and the parameter-free cooling test",
+        "block averaging over the plateau window, mean over seeds, error = max(seed spread, rms block error / sqrt(seeds)); status plateau | none (some seed has no plateau) | n/a (undefined for beta); gamma_measured = slope of (T/T0)^-1/2 vs t over the fit window / ((1-alpha^2)/2 n chi sqrt(T0/m)); gamma_eq12 = Eq. (12) at the measured plateau ratios (quadrature); predicted = issue-5 HCS ratios when given",
+    );
+    for p in &c.plateaus {
+        let mut row = vec![num(p.xi), num(p.beta), num(p.alpha), p.seeds.to_string()];
+        for (k, r) in Ratio::ALL.iter().enumerate() {
+            let (v, e, st, start) = match p.ratios[k] {
+                None => (None, None, "n/a", None),
+                Some(None) => (None, None, "none", None),
+                Some(Some((m, e, s))) => (Some(m), Some(e), "plateau", Some(s)),
+            };
+            let eq = r.defined(p.beta).then(|| r.equipartition(p.beta));
+            row.extend([
+                measured(v, e),
+                error(e),
+                st.to_string(),
+                cell(start),
+                cell(eq),
+                cell(p.predicted[k]),
+            ]);
+        }
+        let gm = p.gamma_measured;
+        row.extend([
+            num(p.homogeneous_end),
+            p.homogeneous_source.clone(),
+            measured(gm.map(|g| g.0), gm.map(|g| g.1)),
+            error(gm.map(|g| g.1)),
+            p.gamma_eq12.map_or(String::new(), theory),
+            theory(p.gamma_o_exact),
+            measured(
+                gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e),
+                gm.zip(p.gamma_eq12).map(|(g, e)| g.1 / e),
+            ),
+        ]);
+        t.rows.push(row);
+    }
+    t
+}
+
+/// Paths of the tables written by [`write_tables`].
+pub fn table_paths(out: &Path) -> [PathBuf; 2] {
+    [out.join("d_rs_fit.csv"), out.join("plateaus.csv")]
+}
+
+/// Write `d_rs_fit.csv` and `plateaus.csv` into `out` (atomically).
+pub fn write_tables(c: &Calibration, out: &Path) -> crate::Result<()> {
+    let [f, p] = table_paths(out);
+    fit_table(c).write(&f)?;
+    plateau_table(c).write(&p)?;
+    Ok(())
+}

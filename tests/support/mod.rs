@@ -1,0 +1,74 @@
+//! Helpers shared by the integration tests (each test binary includes this module with
+//! `mod support;` and uses what it needs). The GPU tests' reference model is in
+//! `tests/gpu_support/`.
+#![allow(dead_code)]
+
+use rand::Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::f64::consts::PI;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// Run the `haff` binary of this build with `args`.
+pub fn haff(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .output()
+        .expect("run haff")
+}
+
+/// Run the `haff` binary of this build with `args` in the directory `cwd`.
+pub fn haff_in(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_haff"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run haff")
+}
+
+/// A uniformly distributed unit vector: a point of the cube `[−1, 1)³` accepted when its
+/// norm lies in `(0.1, 1)` (isotropic inside the unit ball), normalised.
+pub fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
+    loop {
+        let v: [f64; 3] = [
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ];
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if n > 0.1 && n < 1.0 {
+            return [v[0] / n, v[1] / n, v[2] / n];
+        }
+    }
+}
+
+/// Standard normal deviate by Box–Muller (the crate set has no `rand_distr`).
+pub fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+/// Mean and standard error of a stream of values.
+#[derive(Default)]
+pub struct Mean {
+    n: f64,
+    s: f64,
+    s2: f64,
+}
+
+impl Mean {
+    /// Add one value.
+    pub fn push(&mut self, x: f64) {
+        self.n += 1.0;
+        self.s += x;
+        self.s2 += x * x;
+    }
+
+    /// `(scale · mean, scale · standard error of the mean)`.
+    pub fn get(&self, scale: f64) -> (f64, f64) {
+        let m = self.s / self.n;
+        let var = (self.s2 / self.n - m * m) * self.n / (self.n - 1.0);
+        (scale * m, scale * (var / self.n).sqrt())
+    }
+}
