@@ -3,14 +3,18 @@
 //! same tables; shards joined by `--merge` equal the unsharded sweep; the CLI rejects bad
 //! input with one line and status 2.
 
+mod support;
+use support::one_message;
+
 use haff::calibrate::analysis::AnalysisOptions;
 use haff::calibrate::figures;
 use haff::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
-use haff::calibrate::sweep::{self, Grid, Shard};
+use haff::calibrate::sweep;
+use haff::calibrate::{Grid, Shard, calibration, tables};
 use haff::table::Table;
 use std::path::Path;
-use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use support::haff_in as haff;
 
 /// Unsorted on purpose: directory names ("xi2.5_…" < "xi2_…") and numbers order differently.
 fn small_grid() -> Grid {
@@ -32,10 +36,10 @@ fn sweep_to(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (
 fn merge(grid: &Grid, runner: &dyn SceneRunner, runs: &Path, out: &Path) -> (String, String) {
     let o = AnalysisOptions::default();
     let loaded = sweep::load_runs(&grid.scenes(), runs, &o).unwrap();
-    let cal = sweep::calibrate(grid, &loaded, &o, &runner.name(), None).unwrap();
-    sweep::write_tables(&cal, out).unwrap();
+    let cal = calibration::calibrate(grid, &loaded, &o, &runner.name(), None).unwrap();
+    tables::write_tables(&cal, out).unwrap();
     figures::write_all(&cal, &loaded, &out.join("figures"), None, &[]).unwrap();
-    let [f, p] = sweep::table_paths(out);
+    let [f, p] = tables::table_paths(out);
     (
         std::fs::read_to_string(f).unwrap(),
         std::fs::read_to_string(p).unwrap(),
@@ -345,14 +349,6 @@ fn process_runner_builds_the_dem_command_line() {
     );
 }
 
-fn haff(args: &[&str], cwd: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
-}
-
 /// The command line: sharded runs then `--merge` give the tables of the unsharded run;
 /// `--merge` before every shard has run fails naming the missing scenes; bad flags give
 /// one line naming the flag and status 2; `haff plot` regenerates a figure from the
@@ -546,18 +542,4 @@ fn tables_do_not_depend_on_the_thread_count() {
         })
     };
     assert_eq!(tables(1, "one"), tables(3, "three"));
-}
-
-/// A bad-input message: its first line names the problem (flag and allowed range); what
-/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
-fn one_message(err: &str) -> bool {
-    let mut lines = err.trim_end().lines();
-    let first = lines.next().unwrap_or("");
-    (first.starts_with("error: ") || first.starts_with("Error: "))
-        && lines.all(|l| {
-            l.trim().is_empty()
-                || l.starts_with("  ")
-                || l.starts_with("Usage:")
-                || l.starts_with("For more information")
-        })
 }

@@ -1,14 +1,10 @@
 //! The calculator's command line: JSON output, one-line errors with exit code 2, and
 //! atomic table output.
 
-use std::process::Command;
+mod support;
+use support::one_message;
 
-fn haff(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .output()
-        .expect("run haff")
-}
+use support::haff;
 
 #[test]
 fn gamma_json_has_the_documented_keys_and_consistent_numbers() {
@@ -221,18 +217,4 @@ fn accuracy_writes_every_evaluator() {
             assert!(ach <= req, "{r:?}");
         }
     }
-}
-
-/// A bad-input message: its first line names the problem (flag and allowed range); what
-/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
-fn one_message(err: &str) -> bool {
-    let mut lines = err.trim_end().lines();
-    let first = lines.next().unwrap_or("");
-    (first.starts_with("error: ") || first.starts_with("Error: "))
-        && lines.all(|l| {
-            l.trim().is_empty()
-                || l.starts_with("  ")
-                || l.starts_with("Usage:")
-                || l.starts_with("For more information")
-        })
 }

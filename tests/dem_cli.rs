@@ -1,13 +1,12 @@
 //! `haff dem` on the command line: bad scenes give one-line errors naming the field and
 //! exit with status 2; a short run writes the time series and run.json.
 
-use std::process::Command;
+mod support;
+use support::one_message;
 
+/// Exit status and standard error of `haff args`.
 fn haff(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .output()
-        .unwrap();
+    let o = support::haff(args);
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -156,18 +155,4 @@ fn snapshots_are_extended_xyz() {
         lines.iter().skip(2).filter(|l| l.starts_with("C ")).count(),
         32
     );
-}
-
-/// A bad-input message: its first line names the problem (flag and allowed range); what
-/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
-fn one_message(err: &str) -> bool {
-    let mut lines = err.trim_end().lines();
-    let first = lines.next().unwrap_or("");
-    (first.starts_with("error: ") || first.starts_with("Error: "))
-        && lines.all(|l| {
-            l.trim().is_empty()
-                || l.starts_with("  ")
-                || l.starts_with("Usage:")
-                || l.starts_with("For more information")
-        })
 }
