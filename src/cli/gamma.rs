@@ -820,7 +820,7 @@ mod tests {
         for bad in ["0.5", "1:2:0", "2:1:0.5", "1:2", "1,x"] {
             assert!(v(bad).is_err(), "{bad}");
         }
-        assert!(v("1:0.9:0.1").unwrap_err().contains("stop"));
+        assert!(v("3:2:0.5").unwrap_err().contains("stop"));
         assert!(v("0.5:2:0.5").unwrap_err().contains(">= 1"));
     }
 }

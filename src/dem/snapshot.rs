@@ -8,7 +8,7 @@
 //!   onto the rod axis, `aspherical_shape` in OVITO's spherocylinder convention (radius,
 //!   radius, cylinder length `l = 2L`; spheres `σ, σ, 0`) and the `radius`. OVITO recipe:
 //!   set Particles → Shape to *Spherocylinder* (Python:
-//!   `pipeline.compute(); vis = pipeline.source.data.particles.vis; vis.shape = ParticlesVis.Shape.Spherocylinder`).
+//!   `pipeline.source.data.particles.vis.shape = ParticlesVis.Shape.Spherocylinder`).
 //!   The comment line names the program, commit, seed and scene.
 //! - **LAMMPS-style dump** (`.dump`): `ITEM: ATOMS id type x y z vx vy vz quatw quati quatj
 //!   quatk shapex shapey shapez` as read by LAMMPS `read_dump`, OVITO's LAMMPS dump reader
@@ -293,5 +293,53 @@ mod tests {
                 assert!((r[c] - u[c]).abs() < 1e-12, "{u:?} -> {r:?}");
             }
         }
+    }
+
+    /// A resumed run cuts the multi-frame file back to its length at the checkpoint, so
+    /// frames written after the checkpoint are not doubled: interrupted-and-resumed output
+    /// equals the uninterrupted file byte for byte.
+    #[test]
+    fn multi_frame_file_is_cut_back_on_resume() {
+        let sc = Scene {
+            n: 64,
+            beta: 0.5,
+            snapshot_single_file: true,
+            until_time: Some(1.0),
+            ..Scene::default()
+        };
+        let m = sc.model().unwrap();
+        let st = State {
+            n_spheres: 1,
+            pos: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            vel: vec![[0.1, 0.2, 0.3], [-0.1, 0.0, 0.5]],
+            axis: vec![[0.0, 0.6, 0.8]],
+            omega: vec![[0.0, 0.0, 0.0]],
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let (full, part) = (dir.path().join("full"), dir.path().join("part"));
+        std::fs::create_dir_all(&full).unwrap();
+        std::fs::create_dir_all(&part).unwrap();
+        let mut bytes = 0;
+        for k in 0..3 {
+            write_snapshot(&full, &sc, &st, &m, k as f64, 1.0, k, k, &mut bytes).unwrap();
+        }
+        let mut b = 0;
+        write_snapshot(&part, &sc, &st, &m, 0.0, 1.0, 0, 0, &mut b).unwrap();
+        let at_checkpoint = b;
+        write_snapshot(&part, &sc, &st, &m, 1.0, 1.0, 1, 1, &mut b).unwrap();
+        write_snapshot(&part, &sc, &st, &m, 2.0, 1.0, 2, 2, &mut b).unwrap(); // then killed
+        let mut b = at_checkpoint; // resume from the checkpoint after frame 0
+        write_snapshot(&part, &sc, &st, &m, 1.0, 1.0, 1, 1, &mut b).unwrap();
+        write_snapshot(&part, &sc, &st, &m, 2.0, 1.0, 2, 2, &mut b).unwrap();
+        let read = |d: &Path| std::fs::read(d.join("snapshots.xyz")).unwrap();
+        assert_eq!(read(&part), read(&full));
+        assert_eq!(b, bytes);
+        assert_eq!(
+            String::from_utf8(read(&full))
+                .unwrap()
+                .matches("Lattice=")
+                .count(),
+            3
+        );
     }
 }
