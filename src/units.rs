@@ -6,12 +6,12 @@
 //! |---|---|
 //! | mass | the particle mass `m` (spheres and rods have the same mass) |
 //! | length | the diameter `d = 2σ` of the sphere whose volume equals a rod's |
-//! | temperature | `m ⟨u²⟩` — twice the kinetic energy per particle (THEORY.md §2), in the unit fixed by the caller (the DEM sets `T(0) = 1`) |
+//! | temperature | `m ⟨u²⟩` — twice the kinetic energy per particle (theory notes [§2](crate::theory::notes::conventions)), in the unit fixed by the caller (the DEM sets `T(0) = 1`) |
 //! | time | `d √(m / T(0))` in the DEM; the calculator's rates are per `n d² √(T/m)` |
 //! | number density `n` | `d⁻³` |
 //!
 //! The cooling coefficient `Γ̃` of Eq. (12) carries the dimension of an area, so it
-//! is printed in units of `d²`; `Γ = (1 − α²) n² T^{3/2} Γ̃ / √m` (THEORY.md §5).
+//! is printed in units of `d²`; `Γ = (1 − α²) n² T^{3/2} Γ̃ / √m` (theory notes [§5](crate::theory::notes::cooling)).
 
 /// Particle mass `m` in reduced units.
 pub const MASS: f64 = 1.0;

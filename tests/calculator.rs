@@ -41,7 +41,7 @@ fn sphere_limit_of_every_bracket() {
 
 #[test]
 fn near_sphere_expansion_has_no_linear_term() {
-    // THEORY.md §5: D_RR/4π = 1 + (29/24) ε² + O(ε³), D_RS/4π = 1 + (29/48) ε² + O(ε³).
+    // theory notes §5, `src/theory/notes/cooling.md`: D_RR/4π = 1 + (29/24) ε² + O(ε³), D_RS/4π = 1 + (29/48) ε² + O(ε³).
     // f(ε) = (D/4π − 1)/ε² − c₂ must vanish linearly: f(ε)/ε is the same O(1) number at
     // ε = 1e-2 and 1e-3 to within O(ε) — a linear term in D would make f ~ 1/ε instead.
     let f = |eps: f64, which: usize| {
@@ -109,7 +109,7 @@ fn d_rs_closed_form_equals_its_quadrature() {
 
 #[test]
 fn hard_sphere_haff_coefficient() {
-    // THEORY.md §5: pure spheres obey dT_k/dt = −(4/3)√π (1−α²) n d² T_k^{3/2}/√m with
+    // theory notes §5, `src/theory/notes/cooling.md`: pure spheres obey dT_k/dt = −(4/3)√π (1−α²) n d² T_k^{3/2}/√m with
     // T_k = T/3 (the standard Maxwellian result). With dT/dt = −(1−α²) n T^{3/2} Γ̃/√m this
     // fixes Γ̃(β = 0) = 3 · (4/3)√π · 3^{-3/2} d² for every T_S and every ξ (rods absent).
     let expected = 4.0 * PI.sqrt() / 3f64.powf(1.5);
@@ -149,7 +149,7 @@ fn haff_law_and_tau() {
 
 #[test]
 fn long_rod_limits() {
-    // THEORY.md §5: ξ → ∞, k L² → 3/2 and the faces (RR) / the cylinder (RS) dominate, so
+    // theory notes §5, `src/theory/notes/cooling.md`: ξ → ∞, k L² → 3/2 and the faces (RR) / the cylinder (RS) dominate, so
     // D_RR/A_RR → ∫∫₀¹ √(1 + 3/2 (w₁² + w₂²)) = 1.396552… and
     // D_RS/A_RS → ∫₀¹ √(1 + 3/2 w²) = ½[√(5/2) + asinh(√(3/2))/√(3/2)] = 1.211767….
     let lim_rs = 0.5 * (2.5f64.sqrt() + 1.5f64.sqrt().asinh() / 1.5f64.sqrt());
@@ -177,7 +177,7 @@ fn long_rod_limits() {
 
 #[test]
 fn orientation_averaged_areas() {
-    // THEORY.md §5: A_RR = π l²/2 + 8π r l + 16π r², A_RS = 2π R l + 4π R²; the brackets
+    // theory notes §5, `src/theory/notes/cooling.md`: A_RR = π l²/2 + 8π r l + 16π r², A_RS = 2π R l + 4π R²; the brackets
     // of Φ = 1 reproduce them by quadrature and by sampling (exactly: Φ is constant).
     for xi in [1.0, 2.5, 12.0] {
         let rod = Rod::new(xi).unwrap();

@@ -1,5 +1,5 @@
 //! The D_RS fit, plateau detection and the end of the homogeneous state, on synthetic
-//! cooling histories whose answers are known (THEORY.md §5, §7).
+//! cooling histories whose answers are known (theory notes §5, §7, `src/theory/notes/cooling.md`, `src/theory/notes/simulation.md`).
 
 use haff::calibrate::analysis::{AnalysisOptions, analyse_run, curve};
 use haff::calibrate::fit::{CoolingCurve, fit_d_rs, measured_gamma};

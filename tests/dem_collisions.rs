@@ -1,4 +1,4 @@
-//! Single binary collisions SS, RS, RR over many random geometries (THEORY.md §3, §7):
+//! Single binary collisions SS, RS, RR over many random geometries (theory notes §3, §7, `src/theory/notes/collisions.md`, `src/theory/notes/simulation.md`):
 //! with contact-mass damping the normal contact velocity after/before is −α, and the
 //! linear and angular momenta are conserved.
 

@@ -1,6 +1,6 @@
 //! Gas-level properties of the CPU backend: bitwise determinism across thread counts,
 //! bitwise resume from a checkpoint, energy conservation of an elastic gas, relaxation to
-//! equipartition (THEORY.md §2).
+//! equipartition (theory notes §2, `src/theory/notes/conventions.md`).
 
 use haff::dem::cpu::CpuSystem;
 use haff::dem::init::initial_state;

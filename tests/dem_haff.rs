@@ -1,4 +1,4 @@
-//! Pure spheres (β = 0) follow the hard-sphere Haff law of THEORY.md §5 with the
+//! Pure spheres (β = 0) follow the hard-sphere Haff law of theory notes §5, `src/theory/notes/cooling.md` with the
 //! Carnahan–Starling contact value χ(η) = (1 − η/2)/(1 − η)³ and no fitted parameter;
 //! rescaled and unrescaled runs agree within their statistical error.
 
@@ -57,7 +57,7 @@ fn spheres_follow_haff_law_and_rescaling_changes_nothing() {
     let eta: f64 = 0.007;
     let n = eta * 6.0 / std::f64::consts::PI;
     let chi = (1.0 - eta / 2.0) / (1.0 - eta).powi(3);
-    // Γ̃_o of hard spheres (THEORY.md §5): 4π d²/(√π 3^{3/2}); 1/t₀ = (1 − α²)/2 n Γ̃ χ.
+    // Γ̃_o of hard spheres (theory notes §5, `src/theory/notes/cooling.md`): 4π d²/(√π 3^{3/2}); 1/t₀ = (1 − α²)/2 n Γ̃ χ.
     let gamma = 4.0 * std::f64::consts::PI / (std::f64::consts::PI.sqrt() * 3f64.powf(1.5));
     let predicted = 0.5 * (1.0 - alpha * alpha) * n * gamma * chi;
     let resc: Vec<f64> = SEEDS

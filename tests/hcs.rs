@@ -1,4 +1,4 @@
-//! The predicted cooling state and the mean-field evolution (THEORY.md §8) against what is
+//! The predicted cooling state and the mean-field evolution (theory notes §8, `src/theory/notes/partial_rates.md`) against what is
 //! known independently: the elastic limit, Haff's law, the cooling of Eq. (12), and the
 //! solver's own claims.
 
@@ -117,7 +117,7 @@ fn extreme_aspect_ratios_stay_finite() {
         }
     }
     // near spheres the rotation couples through a² ∝ ε² (ε = ξ − 1), so θ/T_R grows like
-    // 1/ε² (β = 1, balance of THEORY.md §8 as in hcs::starts): ε² θ/T_R is the same at
+    // 1/ε² (β = 1, balance of theory notes §8, `src/theory/notes/partial_rates.md` as in hcs::starts): ε² θ/T_R is the same at
     // ε = 1e-5 and 1e-6 up to the O(ε) corrections of the shape (r, I depend on ε linearly).
     let y = |eps: f64| {
         hcs::cooling_state(1.0 + eps, 1.0, 0.9, HcsOptions::default())

@@ -1,4 +1,4 @@
-//! Partial-temperature rates (THEORY.md §8) against what is known independently: the
+//! Partial-temperature rates (theory notes §8, `src/theory/notes/partial_rates.md`) against what is known independently: the
 //! total cooling of Eq. (12), the elastic limit, a brute-force Monte Carlo over velocities
 //! and contact geometries with the actual collision rule, a second evaluator, and the
 //! same numbers for any thread count.
@@ -46,7 +46,7 @@ fn random_state(rng: &mut Xoshiro256PlusPlus) -> (f64, f64, f64, Temperatures) {
 
 #[test]
 fn weighted_sum_of_partial_rates_is_the_cooling_of_eq12() {
-    // (1−β) dT_S/dt + β dT_R/dt + β dθ/dt = −(1−α²) Γ̃ (units n d² √(T/m) T, THEORY.md §8).
+    // (1−β) dT_S/dt + β dT_R/dt + β dθ/dt = −(1−α²) Γ̃ (units n d² √(T/m) T, theory notes §8, `src/theory/notes/partial_rates.md`).
     // On one node set both sides are sums over the same nodes of expressions that are equal
     // point by point (Σ_d P_d = loss), so they agree to round-off: ~√N ε of the gross terms
     // (N ≈ 3000 nodes, gross/|value| ≤ (1+α)²/(1−α²) ≈ 10 here) — 1e-12 relative.
@@ -83,7 +83,7 @@ fn weighted_sum_of_partial_rates_is_the_cooling_of_eq12() {
 
 #[test]
 fn elastic_rates_vanish_at_equipartition_and_only_there() {
-    // α = 1, T_S = T_R = 3θ/2: every P_d vanishes point by point (THEORY.md §8), so each
+    // α = 1, T_S = T_R = 3θ/2: every P_d vanishes point by point (theory notes §8, `src/theory/notes/partial_rates.md`), so each
     // contribution is zero up to the round-off of its gross terms (√N ε ≈ 1e-14 relative).
     for xi in [1.0, 1.01, 1.5, 3.0, 20.0] {
         let rod = Rod::new(xi).unwrap();
@@ -243,7 +243,7 @@ fn gaussian_vector(rng: &mut Xoshiro256PlusPlus, var: f64) -> Vector3<f64> {
 }
 
 /// Angular velocity perpendicular to the axis `u`, each of the two components with variance
-/// `θ/(2I)` (THEORY.md §2: `θ = I⟨ω²⟩` over the two perpendicular rotations).
+/// `θ/(2I)` (theory notes §2, `src/theory/notes/conventions.md`: `θ = I⟨ω²⟩` over the two perpendicular rotations).
 fn perpendicular_omega(rng: &mut Xoshiro256PlusPlus, u: &Vector3<f64>, var: f64) -> Vector3<f64> {
     let (e1, e2) = orthonormal_pair(u);
     let s = var.sqrt();
@@ -259,7 +259,7 @@ struct Body {
     inv_i: f64,
 }
 
-/// The frictionless collision rule (THEORY.md §3) applied to bodies 1 and 2 with normal `n`
+/// The frictionless collision rule (theory notes §3, `src/theory/notes/collisions.md`) applied to bodies 1 and 2 with normal `n`
 /// (from 1 to 2): returns `max(g, 0)·ΔE` for `[1 translation, 1 rotation, 2 translation,
 /// 2 rotation]`, computed from the post-collision velocity vectors.
 fn collide(b1: &Body, b2: &Body, n: &Vector3<f64>, alpha: f64) -> [f64; 4] {
@@ -298,7 +298,7 @@ fn brute_force_monte_carlo_reproduces_every_partial_rate() {
     // Draw contact geometries from the geometric surface samplers (area-weighted), Gaussian
     // velocities and perpendicular angular velocities with the given temperatures, apply the
     // collision rule to the vectors, flux-weight by max(g, 0), and assemble the rates as in
-    // THEORY.md §8. Each of the six contributions must agree with the node set within 4
+    // theory notes §8, `src/theory/notes/partial_rates.md`. Each of the six contributions must agree with the node set within 4
     // standard errors (the node set's own error is below 1e-12, negligible).
     let n = 300_000;
     let (beta, alpha) = (0.4, 0.7);

@@ -1,5 +1,5 @@
 //! Analysis of one run: the end of the homogeneous state, the plateaus of the three
-//! ratios, the fit window, and the measured cooling coefficient (THEORY.md §5, §7).
+//! ratios, the fit window, and the measured cooling coefficient (theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)).
 //!
 //! **Fit window.** From the latest start among the plateaus found (the transient is over
 //! when every ratio has settled; from the first row after `t = 0` when none is found) to

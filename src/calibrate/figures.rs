@@ -128,7 +128,7 @@ pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
 }
 
 /// Fig. 6 from runs (seed `seed` of each scene) and fits: `T/T(0)` against
-/// `τ = (1−α²)/2 · n χ Γ̃_o(D_RR, D_RS fitted) · √T(0) · t` (THEORY.md §5); where `D_RS`
+/// `τ = (1−α²)/2 · n χ Γ̃_o(D_RR, D_RS fitted) · √T(0) · t` (theory notes [§5](crate::theory::notes::cooling)); where `D_RS`
 /// is not constrained (β = 1 only), the exact value (it does not enter at β = 1).
 pub fn collapse(
     path: &Path,

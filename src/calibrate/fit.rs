@@ -1,5 +1,5 @@
 //! The one-parameter fit of `D_RS(ξ)` to the Haff collapse (paper Sec. IV, Fig. 6–7;
-//! THEORY.md §5, §7), and the measured cooling coefficient for the parameter-free test.
+//! theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)), and the measured cooling coefficient for the parameter-free test.
 //!
 //! **Model.** For each run (rod fraction `β`, restitution `α`, number density
 //! `n = N/B³ = η/(π/6)` in `d⁻³`), Haff's law with the equipartition coefficient of
@@ -35,7 +35,7 @@ pub fn number_density(eta: f64) -> f64 {
 }
 
 /// Carnahan–Starling pair correlation at contact, `χ(η) = (1 − η/2)/(1 − η)³`
-/// (dimensionless; THEORY.md §7).
+/// (dimensionless; theory notes [§7](crate::theory::notes::simulation)).
 pub fn chi_carnahan_starling(eta: f64) -> f64 {
     (1.0 - 0.5 * eta) / (1.0 - eta).powi(3)
 }

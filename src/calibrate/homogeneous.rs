@@ -1,4 +1,4 @@
-//! The end of the homogeneous cooling state (THEORY.md §7): the theory holds only while
+//! The end of the homogeneous cooling state (theory notes [§7](crate::theory::notes::simulation)): the theory holds only while
 //! the gas stays homogeneous, so fits and plateaus use the rows before it ends.
 //!
 //! Sources, in order of preference:
@@ -6,7 +6,7 @@
 //!    test, issue 3), or a number `homogeneous_until` (time, `d √(m/T(0))`) in `run.json`;
 //! 2. otherwise detection from `T(t)` alone. In the homogeneous state Haff's law makes
 //!    `y = (T/T(0))^{−1/2}` linear in `t` with slope `s = (1−α²)/2 · n χ Γ̃ √(T(0)/m)`
-//!    (THEORY.md §5), i.e. `−d ln T/dt ∝ T^{1/2}`. The history is cut into `C` chunks of
+//!    (theory notes [§5](crate::theory::notes::cooling)), i.e. `−d ln T/dt ∝ T^{1/2}`. The history is cut into `C` chunks of
 //!    equal rise of `y` (equal steps of Haff's τ), each chunk's slope `s_c` is fitted, the
 //!    reference `s_ref` is the median of the first half of the chunks, and the state ends at
 //!    the first chunk after the first from which `s_c < (1 − departure) s_ref` in two consecutive

@@ -1,4 +1,4 @@
-//! Calibration of the kinetic theory against DEM runs (paper Sec. IV; THEORY.md §5, §7):
+//! Calibration of the kinetic theory against DEM runs (paper Sec. IV; theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)):
 //! sweeps over a grid of scenes, the end of the homogeneous state, the plateaus of the
 //! temperature ratios, the one-parameter fit of `D_RS(ξ)` to the Haff collapse, the
 //! parameter-free test of Eq. (12), and the tables `d_rs_fit.csv` and `plateaus.csv`.

@@ -1,5 +1,5 @@
 //! Plateaus of the temperature ratios `T_R/T_S`, `θ/T_R`, `T_R/T` (paper Figs. 3–5,
-//! THEORY.md §7): the window after the transient in which a ratio is constant, and its
+//! theory notes [§7](crate::theory::notes::simulation)): the window after the transient in which a ratio is constant, and its
 //! block-averaged value with a standard error.
 //!
 //! **Test for "constant".** The candidate segment `[j, end)` is cut into `B` blocks of

@@ -32,7 +32,7 @@ pub struct SceneSpec {
     pub eta: f64,
     /// Seed of the initial state.
     pub seed: u64,
-    /// Damping model of the contacts (THEORY.md §7).
+    /// Damping model of the contacts (theory notes [§7](crate::theory::notes::simulation)).
     pub damping: Damping,
     /// End of the run: `T/T(0)` (dimensionless).
     pub until_temperature: f64,
@@ -183,7 +183,7 @@ impl SceneRunner for ProcessRunner {
 /// ratios relaxing from equipartition to chosen plateaus, and seeded multiplicative noise,
 /// written as a DEM `timeseries.csv`. No collisions are simulated.
 ///
-/// `T/T(0) = (1+τ)^{−2}`, `τ = (1−α²)/2 · n χ(η) Γ̃_o(ξ, β; D_RR, D_RS) · t` (THEORY.md §5),
+/// `T/T(0) = (1+τ)^{−2}`, `τ = (1−α²)/2 · n χ(η) Γ̃_o(ξ, β; D_RR, D_RS) · t` (theory notes [§5](crate::theory::notes::cooling)),
 /// `D_RR` exact, `D_RS = d_rs_factor × (exact closed form)`. Ratios:
 /// `r(τ) = r_∞ + (r_eq − r_∞) e^{−τ/τ_tr}` with `r_∞` = `tr_over_ts` for `T_R/T_S` and
 /// `θ/T_R = 2/3 · (1 + theta_excess / ξ²)`. Each partial temperature is multiplied by

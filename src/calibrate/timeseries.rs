@@ -6,7 +6,7 @@
 //! `T_S` is empty (or NaN) without spheres. An optional column whose name starts with
 //! `homogeneous` (`1`/`0`, `true`/`false`) flags the rows where the simulator still
 //! judged the gas homogeneous. Units: time in `d √(m/T(0))`, temperatures in `T(0)`
-//! (THEORY.md §2, `crate::units`).
+//! (theory notes [§2](crate::theory::notes::conventions), `crate::units`).
 
 use crate::error::{HaffError, Result};
 use crate::table::{Table, base_name, cell};
@@ -31,7 +31,7 @@ pub struct Timeseries {
     pub homogeneous: Option<Vec<bool>>,
 }
 
-/// The temperature ratios whose plateaus the calibration reports (THEORY.md §2, §7).
+/// The temperature ratios whose plateaus the calibration reports (theory notes [§2](crate::theory::notes::conventions), [§7](crate::theory::notes::simulation)).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
 )]
@@ -66,7 +66,7 @@ impl Ratio {
         }
     }
 
-    /// Equipartition value (THEORY.md §2): 1, 2/3, `1/((1−β) + 5β/3)` (Eq. 14).
+    /// Equipartition value (theory notes [§2](crate::theory::notes::conventions)): 1, 2/3, `1/((1−β) + 5β/3)` (Eq. 14).
     pub fn equipartition(self, beta: f64) -> f64 {
         match self {
             Ratio::TrOverTs => 1.0,

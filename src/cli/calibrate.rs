@@ -1,6 +1,6 @@
 //! `haff calibrate`: run a grid of DEM scenes (reusing finished runs, resuming unfinished
 //! ones, one shard at a time if asked), then fit `D_RS(ξ)`, find the plateaus and write
-//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; THEORY.md §5, §7).
+//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)).
 
 use super::parse;
 use crate::HaffError;

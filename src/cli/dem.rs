@@ -60,6 +60,8 @@ pub struct DemArgs {
     #[arg(long)]
     pub snapshot_every: Option<u32>,
     /// Verlet skin [d].
+    // the doc comment is clap's help text: "[d]" is a unit, not a link
+    #[allow(rustdoc::broken_intra_doc_links)]
     #[arg(long, value_parser = parse::positive)]
     pub skin: Option<f64>,
     /// Backend: auto, cpu or gpu.
@@ -102,7 +104,7 @@ pub enum DampingArg {
     ReducedMass,
 }
 
-/// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, THEORY.md §5, Eq. 15) for
+/// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, theory notes [§5](crate::theory::notes::cooling), Eq. 15) for
 /// the Haff time `τ`: `D_RR` by quadrature, `D_RS` in closed form (`crate::theory`). The CLI
 /// computes it and hands the number to the simulator, which never imports the theory.
 /// `None` only for an invalid ξ or β (the scene validation reports those).

@@ -1,4 +1,4 @@
-//! `haff evolve`: the mean-field evolution of `T_S`, `T_R`, `θ` in time (THEORY.md §8),
+//! `haff evolve`: the mean-field evolution of `T_S`, `T_R`, `θ` in time (theory notes [§8](crate::theory::notes::partial_rates)),
 //! written as a CSV with the column names of a DEM run's `timeseries.csv`.
 
 use super::parse;

@@ -221,7 +221,7 @@ fn emit(s: &str) {
     let _ = std::io::stdout().lock().write_all(s.as_bytes());
 }
 
-/// Equipartition value of `T_R/T`, `1/((1−β) + 5β/3)` (THEORY.md §2).
+/// Equipartition value of `T_R/T`, `1/((1−β) + 5β/3)` (theory notes [§2](crate::theory::notes::conventions)).
 pub fn t_r_over_t_equipartition(beta: f64) -> f64 {
     1.0 / ((1.0 - beta) + 5.0 * beta / 3.0)
 }

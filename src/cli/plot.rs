@@ -30,6 +30,8 @@ pub struct PlotArgs {
     pub kind: Kind,
     /// Output: an .svg file (collapse, d-coefficients, speed-error) or a directory (ratios).
     /// Default: tables/figures/<standard name>.
+    // the doc comment is clap's help text: "<standard name>" is a placeholder, not HTML
+    #[allow(rustdoc::invalid_html_tags)]
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Directory of the tables (d_rs_fit.csv, speed_vs_error.csv).

@@ -1,4 +1,4 @@
-//! The contact law of the model contract ([`crate::dem`], THEORY.md §3, §7): closest
+//! The contact law of the model contract ([`crate::dem`], theory notes [§3](crate::theory::notes::collisions), [§7](crate::theory::notes::simulation)): closest
 //! points of the core segments, overlap, normal, lever arms, effective mass, and the linear
 //! spring–dashpot normal force with its torques. Reduced units (`crate::units`).
 
@@ -155,7 +155,7 @@ pub struct PairForce {
 }
 
 /// The linear spring–dashpot force of a pair in contact, `None` if `δ ≤ 0`
-/// (model contract in [`crate::dem`]; THEORY.md §3, §7):
+/// (model contract in [`crate::dem`]; theory notes [§3](crate::theory::notes::collisions), [§7](crate::theory::notes::simulation)):
 /// `v_n = (v_b − v_a)·n + ω_b·a_b − ω_a·a_a`, `1/μ = 2/m + |a_a|²/I + |a_b|²/I`,
 /// `γ = √(4kμ/((π/ln(1/α))² + 1))` (or the fixed `μ = m/2` value), `f = kδ − γ v_n`.
 #[inline]

@@ -414,7 +414,7 @@ impl CpuSystem {
         }
     }
 
-    /// Multiply every velocity and angular velocity by `c` (THEORY.md §7 rescaling).
+    /// Multiply every velocity and angular velocity by `c` (theory notes [§7](crate::theory::notes::simulation) rescaling).
     pub fn rescale(&mut self, c: f64) {
         self.vel.par_iter_mut().with_min_len(CHUNK).for_each(|v| {
             for x in v.iter_mut() {

@@ -1,4 +1,4 @@
-//! The initial state of the paper (Sec. IV, with the reading of THEORY.md §6): random
+//! The initial state of the paper (Sec. IV, with the reading of theory notes [§6](crate::theory::notes::misprints)): random
 //! non-overlapping positions in the periodic cube, isotropic rod axes, Maxwellian
 //! velocities with the same energy in every degree of freedom, zero total momentum.
 
@@ -35,7 +35,7 @@ pub(crate) fn random_unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
 /// - Velocities: Gaussian, then for each species the mean velocity is removed (so the
 ///   total momentum is exactly zero up to round-off) and each degree-of-freedom group is
 ///   rescaled exactly to equal energy per degree of freedom with `T(0) = 1`
-///   (THEORY.md §2): `T_S = T_R = T_tr = 1/(1 + 2β/3)`, `θ = 2/3 T_tr`.
+///   (theory notes [§2](crate::theory::notes::conventions)): `T_S = T_R = T_tr = 1/(1 + 2β/3)`, `θ = 2/3 T_tr`.
 /// - Rod angular velocities: Gaussian in the plane perpendicular to the axis.
 ///
 /// Random numbers come from Xoshiro256++ seeded with `scene.seed`; positions use the

@@ -9,7 +9,7 @@
 //!
 //! **Units** (see `crate::units`): mass `m = 1`, length `d = 1` (equal-volume sphere
 //! diameter), `T(0) = 1` so time is in `d √(m/T(0))`. Temperatures are twice the kinetic
-//! energy per particle (THEORY.md §2).
+//! energy per particle (theory notes [§2](crate::theory::notes::conventions)).
 //!
 //! **Particles.** `N_S = round((1−β)N)` spheres come first (indices `0..N_S`), then `N_R`
 //! rods (indices `N_S..N`). Sphere: radius `σ = 1/2`, no rotation at all. Rod
@@ -32,7 +32,7 @@
 //! force): `τ_j = f a_j`, `τ_i = −f a_i`. These torques are
 //! perpendicular to the rod axis by construction. (The force may turn slightly attractive
 //! at the end of a contact; that is the linear spring–dashpot whose restitution is `α`.)
-//! THEORY.md §3 and §7.
+//! theory notes [§3](crate::theory::notes::collisions) and [§7](crate::theory::notes::simulation).
 //!
 //! **Integrator.** Velocity Verlet, step `Δt`:
 //! half kick `v += F Δt/2`, `ω += τ Δt/(2I)`; drift `x += v Δt` (wrap into the box),
@@ -56,7 +56,7 @@
 //!
 //! **Observables** (physical units): `time`, `tau`, `T`, `T_S`, `T_R`, `theta`, largest
 //! overlap / particle diameter, total momentum, collision count. `tau` is Haff's time
-//! `τ = (1−α²)/2 · n Γ̃_o · √(T(0)/m) · t` (THEORY.md §5) with `Γ̃_o` a number the caller
+//! `τ = (1−α²)/2 · n Γ̃_o · √(T(0)/m) · t` (theory notes [§5](crate::theory::notes::cooling)) with `Γ̃_o` a number the caller
 //! puts into the scene (the CLI computes it from `crate::theory`; the simulator never does).
 //!
 //! # Layout of the flat state shared with the GPU (`gpu::FlatState`)

@@ -1,4 +1,4 @@
-//! Observables of the DEM run in physical units (THEORY.md §2, §5, §7) and the indicators
+//! Observables of the DEM run in physical units (theory notes [§2](crate::theory::notes::conventions), [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)) and the indicators
 //! of homogeneity of the gas.
 
 use crate::dem::state::{State, Sums};
@@ -22,8 +22,8 @@ pub const COLUMNS: [&str; 13] = [
 ];
 
 /// Temperatures in physical units from raw sums in simulated units and the accumulated
-/// rescaling factor `C` (physical = simulated / C², THEORY.md §7). Temperatures are twice
-/// the kinetic energy per particle (THEORY.md §2): `T_S = Σ_S m v²/N_S`, `T_R = Σ_R m v²/N_R`,
+/// rescaling factor `C` (physical = simulated / C², theory notes [§7](crate::theory::notes::simulation)). Temperatures are twice
+/// the kinetic energy per particle (theory notes [§2](crate::theory::notes::conventions)): `T_S = Σ_S m v²/N_S`, `T_R = Σ_R m v²/N_R`,
 /// `θ = Σ_R I ω²/N_R`, `T = (Σ m v² + Σ I ω²)/N`. Units `T(0)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Temperatures {
@@ -51,7 +51,7 @@ impl Temperatures {
     }
 }
 
-/// Haff time `τ = (1 − α²)/2 · n Γ̃_o √(T(0)/m) · t` (THEORY.md §5), with `n` in `d⁻³`,
+/// Haff time `τ = (1 − α²)/2 · n Γ̃_o √(T(0)/m) · t` (theory notes [§5](crate::theory::notes::cooling)), with `n` in `d⁻³`,
 /// `Γ̃_o` in `d²`, `t` in `d √(m/T(0))`; dimensionless.
 pub fn haff_tau(alpha: f64, number_density: f64, gamma_tilde_o: f64, time: f64) -> f64 {
     0.5 * (1.0 - alpha * alpha) * number_density * gamma_tilde_o * time

@@ -61,9 +61,9 @@ pub struct Scene {
     pub backend: BackendChoice,
     /// Damping model of the dashpot.
     pub damping: Damping,
-    /// Rescale velocities in the homogeneous cooling state (THEORY.md §7).
+    /// Rescale velocities in the homogeneous cooling state (theory notes [§7](crate::theory::notes::simulation)).
     pub rescale: bool,
-    /// Cooling coefficient at equipartition `Γ̃_o` (units `d²`, THEORY.md §5) used for the
+    /// Cooling coefficient at equipartition `Γ̃_o` (units `d²`, theory notes [§5](crate::theory::notes::cooling)) used for the
     /// Haff time `τ`; filled in by the CLI, never computed by the simulator.
     pub gamma_tilde_o: Option<f64>,
     /// Verlet skin `s` of the neighbour lists (units of `d`): pairs whose surfaces are
@@ -305,7 +305,7 @@ impl Scene {
     ///   `T_ref = T(0) = 1` and the equipartition ratio `θ/T_tr = 2/3` (so the root is
     ///   `√(1 + m L²/I)`; 1 without rods): five standard deviations of the normal approach
     ///   velocity `v_n` of a tip–tip contact (translation contributes variance `2T/3m`, each
-    ///   rod's rotation `L² θ/(2I)`, THEORY.md §8);
+    ///   rod's rotation `L² θ/(2I)`, theory notes [§8](crate::theory::notes::partial_rates));
     /// - stiffness `k = μ_max v*² / (ε · 2 min(r, σ))²`, `μ_max = m/2`: a linear spring of
     ///   mass `μ` met at speed `v` overlaps at most `v √(μ/k)`, and `μ ≤ m/2` for every
     ///   contact, so a contact at `v_n ≤ v*` overlaps less than `ε` of the smallest diameter;
@@ -364,7 +364,7 @@ impl Scene {
 }
 
 /// Dashpot coefficient of the linear spring–dashpot with restitution `α` for a contact of
-/// effective mass `μ` and stiffness `k` (THEORY.md §7):
+/// effective mass `μ` and stiffness `k` (theory notes [§7](crate::theory::notes::simulation)):
 /// `γ = √(4 k μ / ((π / ln(1/α))² + 1))`, `γ = 0` at `α = 1`. Units `√(m T(0))/d`.
 #[inline]
 pub fn damping_coefficient(k: f64, mu: f64, alpha: f64) -> f64 {
@@ -375,7 +375,7 @@ pub fn damping_coefficient(k: f64, mu: f64, alpha: f64) -> f64 {
     (4.0 * k * mu / (q * q + 1.0)).sqrt()
 }
 
-/// Restitution of a linear spring–dashpot contact of mass `μ` (THEORY.md §7), the inverse
+/// Restitution of a linear spring–dashpot contact of mass `μ` (theory notes [§7](crate::theory::notes::simulation)), the inverse
 /// of [`damping_coefficient`]: `α = exp(−π γ / (2 μ w))`, `w = √(k/μ − (γ/2μ)²)`; 0 when
 /// overdamped.
 pub fn restitution(k: f64, mu: f64, gamma: f64) -> f64 {

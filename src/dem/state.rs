@@ -3,11 +3,11 @@
 //! beyond constructors and sizes, so the CPU backend (f64, rayon) and the GPU backend
 //! (f32, wgpu) can both own the algorithms (see the model contract in [`crate::dem`]).
 
-/// How the dashpot coefficient `γ` of a contact is chosen (THEORY.md §7).
+/// How the dashpot coefficient `γ` of a contact is chosen (theory notes [§7](crate::theory::notes::simulation)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Damping {
-    /// `γ` from the contact's own effective mass `μ` (THEORY.md §3): the model the kinetic
+    /// `γ` from the contact's own effective mass `μ` (theory notes [§3](crate::theory::notes::collisions)): the model the kinetic
     /// theory assumes, so every contact has restitution `α`. Default.
     #[default]
     ContactMass,

@@ -1,5 +1,5 @@
 //! Excluded-volume surfaces of the three collision types and an area-weighted sampler
-//! of their points (THEORY.md §4).
+//! of their points (theory notes [§4](crate::theory::notes::excluded_surfaces)).
 //!
 //! Two rods of half-length `L = l/2` and radius `r` touch when the distance between their
 //! core segments is `2r`: the excluded body of rod 2's centre around rod 1 is
@@ -9,7 +9,7 @@
 //! sphere touch on the spherocylinder of radius `R = r + σ` around the rod's segment.
 //!
 //! The lever arms enter the kinetic theory only through `aᵢ² = |rᵢ × n|²`
-//! (`rᵢ × n = sᵢ (uᵢ × n)`, THEORY.md §3). Averaged over isotropic orientations, each
+//! (`rᵢ × n = sᵢ (uᵢ × n)`, theory notes [§3](crate::theory::notes::collisions)). Averaged over isotropic orientations, each
 //! piece maps onto the unit square of *reduced coordinates* `(w₁, w₂)` with a constant
 //! area density, so an integral over the orientation-averaged surface is
 //! `Σ_pieces A_piece ∫₀¹∫₀¹ Φ(X(w₁, w₂)) dw₁ dw₂` with (λ = L²):
@@ -104,14 +104,14 @@ pub struct RsPoint {
     pub piece: RsPiece,
 }
 
-/// The rod–rod excluded surface, orientation-averaged (THEORY.md §4).
+/// The rod–rod excluded surface, orientation-averaged (theory notes [§4](crate::theory::notes::excluded_surfaces)).
 #[derive(Debug, Clone, Copy)]
 pub struct RrSurface {
     /// The rod shape (both rods are equal).
     pub rod: Rod,
 }
 
-/// The rod–sphere excluded surface (THEORY.md §4).
+/// The rod–sphere excluded surface (theory notes [§4](crate::theory::notes::excluded_surfaces)).
 #[derive(Debug, Clone, Copy)]
 pub struct RsSurface {
     /// The rod shape; the sphere has the unit diameter.

@@ -1,5 +1,5 @@
 //! Shapes and contact geometry: the spherocylinder (rod), its equal-volume sphere,
-//! and the excluded-volume surfaces of the three collision types (THEORY.md §1, §4).
+//! and the excluded-volume surfaces of the three collision types (theory notes [§1](crate::theory::notes::conventions), [§4](crate::theory::notes::excluded_surfaces)).
 //!
 //! Geometry knows no thermodynamics: it returns lengths, areas, lever arms and normals.
 

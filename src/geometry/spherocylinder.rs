@@ -5,7 +5,7 @@ use crate::units::{MASS, PARTICLE_VOLUME, SPHERE_RADIUS};
 use std::f64::consts::PI;
 
 /// A solid, uniform spherocylinder whose volume and mass equal those of the sphere of
-/// diameter `d = 1` (THEORY.md §1).
+/// diameter `d = 1` (theory notes [§1](crate::theory::notes::conventions)).
 ///
 /// Aspect ratio `ξ = (l + 2r)/(2r)`, so the cylinder length is `l = 2r(ξ − 1)` and the
 /// volume `V = π r² l + 4/3 π r³ = π r³ (2ξ − 2/3)`. Equal volume with the unit sphere,
@@ -66,7 +66,7 @@ impl Rod {
 }
 
 /// Perpendicular moment of inertia of a solid uniform spherocylinder of mass `m = 1`
-/// (THEORY.md §1):
+/// (theory notes [§1](crate::theory::notes::conventions)):
 ///
 /// `I = m_c (l²/12 + r²/4) + m_s (2r²/5 + l²/4 + 3 l r / 8)`,
 /// `m_c = m π r² l / V`, `m_s = m (4/3) π r³ / V`. Units `m d²`. Tends to `2/5 m r²` as `l → 0`.
@@ -107,7 +107,7 @@ mod tests {
 
     #[test]
     fn thin_rod_limit_of_the_inertia() {
-        // ξ → ∞: I → m l²/12, so k (l/2)² → 3/2 (THEORY.md §5). The correction is O(r/l).
+        // ξ → ∞: I → m l²/12, so k (l/2)² → 3/2 (theory notes §5, `src/theory/notes/cooling.md`). The correction is O(r/l).
         let rod = Rod::new(1e4).unwrap();
         let kl2 = rod.k() * rod.half_length().powi(2);
         assert!((kl2 - 1.5).abs() < 1e-3, "k L² = {kl2}");

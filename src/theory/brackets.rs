@@ -1,5 +1,5 @@
 //! The brackets `⟨Φ⟩_XY` of Eq. (12) — orientation averages of `∫ Φ dS` over the
-//! excluded-volume surfaces (THEORY.md §4) — dispatched to either evaluator.
+//! excluded-volume surfaces (theory notes [§4](crate::theory::notes::excluded_surfaces)) — dispatched to either evaluator.
 
 use super::sampling::{self, Sampler};
 use super::{Estimate, reference};
@@ -61,7 +61,7 @@ pub fn rs<F: Fn(f64) -> f64 + Sync>(rod: &Rod, phi: F, method: Method) -> Estima
     }
 }
 
-/// `⟨1⟩_SS = 4π (2σ)² = 4π d²` (THEORY.md §4): the sphere–sphere excluded area. Exact.
+/// `⟨1⟩_SS = 4π (2σ)² = 4π d²` (theory notes [§4](crate::theory::notes::excluded_surfaces)): the sphere–sphere excluded area. Exact.
 pub fn ss() -> f64 {
     4.0 * PI * crate::units::SPHERE_DIAMETER.powi(2)
 }

@@ -1,4 +1,4 @@
-//! The cooling coefficient `Γ̃` (Eq. 12, corrected as in THEORY.md §5–6), its
+//! The cooling coefficient `Γ̃` (Eq. 12, corrected as in theory notes [§5](crate::theory::notes::cooling), [§6](crate::theory::notes::misprints)), its
 //! equipartition form `Γ̃_o` (Eq. 15), `D_RR`, `D_RS`, and Haff's law (Eq. 4).
 
 use super::brackets::{self, Method};
@@ -7,7 +7,7 @@ use crate::error::{HaffError, Result};
 use crate::geometry::Rod;
 use crate::units::{MASS, SQRT_PI};
 
-/// The three partial temperatures of the mixture (THEORY.md §2): twice the kinetic energy
+/// The three partial temperatures of the mixture (theory notes [§2](crate::theory::notes::conventions)): twice the kinetic energy
 /// per particle, in any common unit.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Temperatures {
@@ -63,7 +63,7 @@ pub fn check_beta(beta: f64) -> Result<f64> {
 }
 
 /// RR integrand of Eq. (12): `Φ_RR(X) = (1 + (3m/4I)(θ/T_R) X)^{3/2} / (1 + (m/2I) X)`,
-/// `X = a₁² + a₂²` in `d²` (THEORY.md §5).
+/// `X = a₁² + a₂²` in `d²` (theory notes [§5](crate::theory::notes::cooling)).
 pub fn phi_rr(rod: &Rod, temps: &Temperatures) -> impl Fn(f64) -> f64 + Sync + Copy {
     let k = rod.k();
     let b = 1.5 * k * temps.theta / temps.t_r; // 3m/(4I) · θ/T_R
@@ -111,7 +111,7 @@ pub struct GammaResult {
 }
 
 /// `Γ̃` of Eq. (12) for the mixture with rod fraction `beta` and partial temperatures
-/// `temps`, with its error (THEORY.md §5): `Γ = (1−α²) n² T^{3/2} Γ̃ / √m`, `Γ̃ > 0`.
+/// `temps`, with its error (theory notes [§5](crate::theory::notes::cooling)): `Γ = (1−α²) n² T^{3/2} Γ̃ / √m`, `Γ̃ > 0`.
 ///
 /// Errors of the brackets are combined in quadrature for sampling (independent streams)
 /// and linearly for quadrature (error bounds).
@@ -205,12 +205,12 @@ pub fn gamma_tilde_o(beta: f64, d_rr: Estimate, d_rs: Estimate, method: Method) 
     Estimate::new(value, err)
 }
 
-/// Haff's law `T(t)/T(0) = (1 + τ)^{−2}` (Eq. 4; THEORY.md §5).
+/// Haff's law `T(t)/T(0) = (1 + τ)^{−2}` (Eq. 4; theory notes [§5](crate::theory::notes::cooling)).
 pub fn haff_temperature_ratio(tau: f64) -> f64 {
     (1.0 + tau).powi(-2)
 }
 
-/// Haff's time `τ = (1−α²)/2 · n Γ̃ √(T(0)/m) · t` (THEORY.md §5): `t` in `d√(m/T(0))`,
+/// Haff's time `τ = (1−α²)/2 · n Γ̃ √(T(0)/m) · t` (theory notes [§5](crate::theory::notes::cooling)): `t` in `d√(m/T(0))`,
 /// `n` in `d⁻³`, `Γ̃` in `d²`, `T(0)` in the caller's temperature unit.
 pub fn haff_tau(alpha: f64, n: f64, gamma_tilde: f64, t0: f64, t: f64) -> f64 {
     0.5 * (1.0 - alpha * alpha) * n * gamma_tilde * (t0 / MASS).sqrt() * t

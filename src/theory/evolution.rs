@@ -19,7 +19,7 @@ use crate::error::{HaffError, Result};
 pub struct EvolutionPoint {
     /// Time `t` (units `d √(m/T(0))` at the chosen density `n`).
     pub time: f64,
-    /// `τ = (1−α²)/2 · n Γ̃_o √(T(0)/m) · t` (THEORY.md §5).
+    /// `τ = (1−α²)/2 · n Γ̃_o √(T(0)/m) · t` (theory notes [§5](crate::theory::notes::cooling)).
     pub tau: f64,
     /// The temperatures (units `T(0)`).
     pub temps: Temperatures,
@@ -241,7 +241,7 @@ pub fn evolve_with_progress(
     })
 }
 
-/// The paper's start (Sec. IV; THEORY.md §6): equal energy per degree of freedom,
+/// The paper's start (Sec. IV; theory notes [§6](crate::theory::notes::misprints)): equal energy per degree of freedom,
 /// `T_S = T_R = 3θ/2`, normalised to `T(0) = 1` — `T_S = T_R = 3/(3 + 2β)`, `θ = 2/(3 + 2β)`.
 pub fn paper_start(beta: f64) -> Temperatures {
     let t = 3.0 / (3.0 + 2.0 * beta);

@@ -1,5 +1,5 @@
 //! The homogeneous cooling state (HCS) predicted by the partial rates of
-//! [`super::partial`] (THEORY.md §8); its approach in time is [`super::evolution`].
+//! [`super::partial`] (theory notes [§8](crate::theory::notes::partial_rates)); its approach in time is [`super::evolution`].
 //!
 //! In the HCS every temperature decays at the same rate,
 //! `d ln T_S/dt = d ln T_R/dt = d ln θ/dt = −ζ`: two equations for `x = T_R/T_S` and
@@ -272,7 +272,7 @@ fn eigenvalues(j: &[[f64; 2]; 2], dim: usize) -> Vec<(f64, f64)> {
 /// The starting points `(ln x, ln y)` of the solver: equipartition, both ratios low,
 /// both high, and a large `θ/T_R` (the near-sphere regime, where the rotation decouples
 /// and `θ/T_R` grows like `(1−α)/(1+α) · 4I/(3⟨X⟩)`, from balancing the loss of translational
-/// energy against the gain from rotation, THEORY.md §8).
+/// energy against the gain from rotation, theory notes [§8](crate::theory::notes::partial_rates)).
 fn starts(nodes: &NodeSet, alpha: f64) -> Vec<[f64; 2]> {
     let mut v = vec![
         [0.0, (2.0f64 / 3.0).ln()],
@@ -352,7 +352,7 @@ fn continuation(
 }
 
 /// The homogeneous cooling state for aspect ratio `xi`, rod fraction `beta`, restitution
-/// `alpha` (THEORY.md §8; module doc). Errors if no start converges to a root with a
+/// `alpha` (theory notes [§8](crate::theory::notes::partial_rates); module doc). Errors if no start converges to a root with a
 /// residual at round-off, or if different starts find different roots.
 pub fn cooling_state(xi: f64, beta: f64, alpha: f64, opts: HcsOptions) -> Result<CoolingState> {
     let rod = Rod::new(xi)?;

@@ -1,8 +1,8 @@
 //! Mean-field kinetic theory of the cooling of sphere–rod mixtures (paper Sec. II,
-//! THEORY.md §5): brackets over the excluded-volume surfaces, the cooling coefficient
+//! theory notes [§5](crate::theory::notes::cooling)): brackets over the excluded-volume surfaces, the cooling coefficient
 //! `Γ̃` of Eq. (12), its equipartition form Eq. (15) and Haff's law.
 //!
-//! Two evaluators compute every bracket: a deterministic [`reference`] quadrature (the
+//! Two evaluators compute every bracket: a deterministic [`reference`](mod@reference) quadrature (the
 //! `quadrature` crate's double-exponential rule, nested, with an error estimate, and
 //! closed forms where they exist) and the [`sampling`] estimators that draw points on
 //! the surfaces in proportion to their area (importance sampling), with a standard error.
@@ -13,6 +13,7 @@ pub mod dormand_prince;
 pub mod estimate;
 pub mod evolution;
 pub mod hcs;
+pub mod notes;
 pub mod partial;
 pub mod reference;
 pub mod sampling;

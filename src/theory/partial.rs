@@ -1,5 +1,5 @@
 //! Partial-temperature rates `dT_S/dt`, `dT_R/dt`, `dθ/dt` of the mixture in the
-//! Maxwellian (mean-field) ansatz of Eq. (12), split by collision type (THEORY.md §8).
+//! Maxwellian (mean-field) ansatz of Eq. (12), split by collision type (theory notes [§8](crate::theory::notes::partial_rates)).
 //!
 //! At a contact of normal `n` the normal approach velocity `g = Σ_d g_d` is a sum of
 //! independent zero-mean Gaussians, one per degree-of-freedom group `d`: the translation
@@ -12,7 +12,7 @@
 //!
 //! (from `ΔE_d = −J g_d + J² w_d/2`, `E[g_d | g] = (v_d/s²) g` and `E[g³; g > 0] = √(2/π) s³`);
 //! `Σ_d P_d = −√(2/π) μ s³ (1−α²)/2` is the loss of Eq. (12). With `n_S = (1−β) n`,
-//! `n_R = β n` and the brackets `⟨·⟩` of THEORY.md §4 (per unit density squared):
+//! `n_R = β n` and the brackets `⟨·⟩` of theory notes [§4](crate::theory::notes::excluded_surfaces) (per unit density squared):
 //!
 //! - `dT_S/dt = n [ (1−β) ⟨P_1t + P_2t⟩_SS + 2β ⟨P_sphere,t⟩_RS ]`
 //! - `dT_R/dt = n [ β ⟨P_1t + P_2t⟩_RR + 2(1−β) ⟨P_rod,t⟩_RS ]`
@@ -56,7 +56,7 @@ pub struct RateContributions {
     pub total: Estimate,
 }
 
-/// The three partial-temperature rates `(dT_X/dt) / (n d² √(T/m) T)` (THEORY.md §8).
+/// The three partial-temperature rates `(dT_X/dt) / (n d² √(T/m) T)` (theory notes [§8](crate::theory::notes::partial_rates)).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PartialRates {
     /// `dT_S/dt` (spheres, translation).
@@ -69,7 +69,7 @@ pub struct PartialRates {
 
 impl PartialRates {
     /// `(1−β) dT_S/dt + β dT_R/dt + β dθ/dt`, which equals `−(1−α²) Γ̃` of Eq. (12) in the
-    /// same units (THEORY.md §5, §8). Returns the value only.
+    /// same units (theory notes [§5](crate::theory::notes::cooling), [§8](crate::theory::notes::partial_rates)). Returns the value only.
     pub fn mixture(&self, beta: f64) -> f64 {
         (1.0 - beta) * self.t_s.total.value + beta * (self.t_r.total.value + self.theta.total.value)
     }
@@ -205,7 +205,7 @@ fn assemble(beta: f64, temps: &Temperatures, b: &Brackets, comb: Combine) -> Par
     }
 }
 
-/// The partial rates `(dT_X/dt) / (n d² √(T/m) T)` (THEORY.md §8; dimensionless) for rod
+/// The partial rates `(dT_X/dt) / (n d² √(T/m) T)` (theory notes [§8](crate::theory::notes::partial_rates); dimensionless) for rod
 /// shape `rod`, rod fraction `beta ∈ [0, 1]`, restitution `alpha ∈ [0, 1]` and any
 /// positive `temps`, each bracket evaluated by `method`, with errors (quadrature error
 /// estimates added linearly; standard errors of the independent RR and RS streams added
@@ -282,7 +282,7 @@ fn legendre(n: usize, x: f64) -> (f64, f64) {
 /// `{(X_i, W_i)}` (RR) and `{(a²_i, W_i)}` (RS) with `Σ W_i` = the excluded area. Any
 /// bracket of an integrand of `X` is then `Σ W_i Φ(X_i)`.
 ///
-/// The integrands are analytic on every piece (THEORY.md §4; their nearest singularity,
+/// The integrands are analytic on every piece (theory notes [§4](crate::theory::notes::excluded_surfaces); their nearest singularity,
 /// where `s² = 0`, lies at negative `X`), so the rule converges exponentially in the number
 /// of points; a second, coarser rule (`3/4` of the points per direction) gives the error
 /// estimate `|Q_n − Q_coarse|`, an over-estimate of the fine rule's error.

@@ -1,6 +1,6 @@
 //! Deterministic reference evaluator: nested double-exponential quadrature (the
 //! `quadrature` crate) over the reduced coordinates of each excluded-surface piece
-//! (`crate::geometry::excluded`), and the closed form of `D_RS` (THEORY.md §5).
+//! (`crate::geometry::excluded`), and the closed form of `D_RS` (theory notes [§5](crate::theory::notes::cooling)).
 //!
 //! The integrands are analytic on each piece (polynomials in the reduced coordinates
 //! composed with an analytic `Φ`), so the double-exponential rule converges
@@ -46,7 +46,7 @@ pub fn integrate_unit_interval<G: Fn(f64) -> f64>(g: G, tol: f64) -> Estimate {
     Estimate::new(o.integral, o.error_estimate + ROUNDOFF * o.integral.abs())
 }
 
-/// `⟨Φ⟩_RR = Σ_pieces A_piece ∫₀¹∫₀¹ Φ(X(w₁, w₂)) dw₁ dw₂` (THEORY.md §4; units of `d²`
+/// `⟨Φ⟩_RR = Σ_pieces A_piece ∫₀¹∫₀¹ Φ(X(w₁, w₂)) dw₁ dw₂` (theory notes [§4](crate::theory::notes::excluded_surfaces); units of `d²`
 /// times those of `Φ`) to an absolute error about `rel_tol · max(|Φ(0)|, |Φ(2L²)|)` per unit area.
 pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RrSurface::new(*rod);
@@ -68,7 +68,7 @@ pub fn bracket_rr<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimat
     total
 }
 
-/// `⟨Φ⟩_RS = 2π R l ∫₀¹ Φ(λ w²) dw + 4π R² ∫₀¹ Φ(λ(1 − w²)) dw` (THEORY.md §4).
+/// `⟨Φ⟩_RS = 2π R l ∫₀¹ Φ(λ w²) dw + 4π R² ∫₀¹ Φ(λ(1 − w²)) dw` (theory notes [§4](crate::theory::notes::excluded_surfaces)).
 pub fn bracket_rs<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimate {
     let surf = RsSurface::new(*rod);
     let scale = phi(0.0)
@@ -88,7 +88,7 @@ pub fn bracket_rs<F: Fn(f64) -> f64>(rod: &Rod, phi: F, rel_tol: f64) -> Estimat
     total
 }
 
-/// Closed form of `D_RS = ⟨√(1 + k a₁²)⟩_RS`, `k = m/(2I)` (Eq. 15; THEORY.md §5), units `d²`:
+/// Closed form of `D_RS = ⟨√(1 + k a₁²)⟩_RS`, `k = m/(2I)` (Eq. 15; theory notes [§5](crate::theory::notes::cooling)), units `d²`:
 ///
 /// `D_RS = 4π R · ½[L √(1 + kL²) + asinh(√k L)/√k] + 4π R² · [½ + (1 + A) atan(√A) / (2√A)]`,
 /// with `A = k L²`, `R = r + σ`. The paper fits this number to simulations; it is elementary.

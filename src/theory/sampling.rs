@@ -125,7 +125,7 @@ fn iid<S: Fn(&mut Xoshiro256PlusPlus) -> f64 + Sync>(
     parts.into_iter().fold(Moments::default(), Moments::merge)
 }
 
-/// `⟨Φ⟩_RR` from `n` samples (THEORY.md §4), units of `d²` times those of `Φ`.
+/// `⟨Φ⟩_RR` from `n` samples (theory notes [§4](crate::theory::notes::excluded_surfaces)), units of `d²` times those of `Φ`.
 pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(
     rod: &Rod,
     phi: F,
@@ -166,7 +166,7 @@ pub fn bracket_rr<F: Fn(f64) -> f64 + Sync>(
     }
 }
 
-/// `⟨Φ⟩_RS` from `n` samples (THEORY.md §4).
+/// `⟨Φ⟩_RS` from `n` samples (theory notes [§4](crate::theory::notes::excluded_surfaces)).
 pub fn bracket_rs<F: Fn(f64) -> f64 + Sync>(
     rod: &Rod,
     phi: F,

@@ -45,7 +45,7 @@ pub struct Params {
     pub inv_inertia: f32,
     /// Spring constant `k` (T₀/d²).
     pub stiffness: f32,
-    /// `4 / ((π/ln(1/α))² + 1)`, so that `γ = √(k μ · factor)` (THEORY.md §7); 0 at α = 1.
+    /// `4 / ((π/ln(1/α))² + 1)`, so that `γ = √(k μ · factor)` (theory notes [§7](crate::theory::notes::simulation)); 0 at α = 1.
     pub damping_factor: f32,
     /// Velocity factor `c` of `rescale`.
     pub scale: f32,
@@ -76,7 +76,7 @@ pub fn max_contact_distance(model: &Model, n_spheres: usize, n_rods: usize) -> f
 }
 
 /// `4 / ((π / ln(1/α))² + 1)`: the restitution factor of the dashpot,
-/// `γ = √(4kμ / ((π/ln(1/α))² + 1))` (THEORY.md §7); zero at `α = 1`.
+/// `γ = √(4kμ / ((π/ln(1/α))² + 1))` (theory notes [§7](crate::theory::notes::simulation)); zero at `α = 1`.
 pub fn damping_factor(alpha: f64) -> f64 {
     if alpha >= 1.0 {
         return 0.0;

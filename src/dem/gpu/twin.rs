@@ -249,7 +249,7 @@ pub struct PairForce {
     pub s: (f32, f32),
 }
 
-/// Twin of WGSL `pair_force`: the contract's linear spring–dashpot (THEORY.md §3, §7).
+/// Twin of WGSL `pair_force`: the contract's linear spring–dashpot (theory notes [§3](crate::theory::notes::collisions), [§7](crate::theory::notes::simulation)).
 /// `D = p_b − p_a`, `δ = R_a + R_b − |D|`, `n = D/|D|`, `v_n = (v_b − v_a)·n + ω_b·arm_b −
 /// ω_a·arm_a`, `1/μ = 2 + (|arm_a|² + |arm_b|²)/I` or `μ = 1/2`, `γ = √(k μ factor)`,
 /// `f = kδ − γ v_n`.
