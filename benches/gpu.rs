@@ -127,10 +127,10 @@ fn table() {
         for &beta in &[0.0, 0.5, 1.0] {
             let mut g = system(n, beta);
             g.step(20); // warm-up: pipelines, caches
-            let _ = g.sums();
+            let _ = g.sums().unwrap();
             let t = Instant::now();
             g.step(steps);
-            let _ = g.sums(); // waits for the GPU
+            let _ = g.sums().unwrap(); // waits for the GPU
             let wall = t.elapsed().as_secs_f64();
             println!(
                 "\"{}\",{n},{beta},3,0.007,{steps},{wall:.3},{:.4},{:.4e}",
@@ -153,7 +153,7 @@ fn criterion_benches(c: &mut Criterion) {
             group.bench_with_input(BenchmarkId::new(format!("beta{beta}"), n), &n, |b, _| {
                 b.iter(|| {
                     g.step(10);
-                    g.sums()
+                    g.sums().unwrap()
                 })
             });
         }

@@ -107,7 +107,9 @@ fn tick(v: f64, log: bool, log_span: f64) -> String {
 }
 
 fn err(e: impl std::fmt::Display) -> HaffError {
-    HaffError::Numerical(format!("drawing SVG: {e}"))
+    HaffError::Drawing {
+        reason: e.to_string(),
+    }
 }
 
 /// Draw `fig` as SVG into a string (width × height pixels).
@@ -151,10 +153,9 @@ pub fn render(fig: &Figure, size: (u32, u32)) -> Result<String> {
         }
     }
     if !(x0.is_finite() && y0.is_finite()) {
-        return Err(HaffError::Numerical(format!(
-            "figure '{}' has no data to draw",
-            fig.title
-        )));
+        return Err(HaffError::EmptyFigure {
+            title: fig.title.clone(),
+        });
     }
     let pad = |a: f64, b: f64| {
         let w = if b > a {

@@ -78,11 +78,10 @@ impl Table {
     /// Add a row; errors when its length differs from the number of columns.
     pub fn push(&mut self, row: Vec<String>) -> Result<()> {
         if row.len() != self.columns.len() {
-            return Err(HaffError::Numerical(format!(
-                "table row has {} cells, expected {}",
-                row.len(),
-                self.columns.len()
-            )));
+            return Err(HaffError::RowLength {
+                cells: row.len(),
+                expected: self.columns.len(),
+            });
         }
         self.rows.push(row);
         Ok(())
@@ -131,7 +130,7 @@ impl Table {
             .has_headers(true)
             .flexible(false)
             .from_reader(body.as_bytes());
-        let bad = |e: csv::Error| HaffError::Numerical(format!("malformed CSV: {e}"));
+        let bad = |error: csv::Error| HaffError::MalformedCsv { error };
         let columns: Vec<String> = r
             .headers()
             .map_err(bad)?

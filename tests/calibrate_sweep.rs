@@ -231,9 +231,9 @@ struct FailAfter<'a> {
 }
 
 impl SceneRunner for FailAfter<'_> {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> Result<(), haff::calibrate::RunnerError> {
         if self.count.fetch_add(1, Ordering::SeqCst) >= self.limit {
-            anyhow::bail!("interrupted");
+            return Err("interrupted".into());
         }
         self.inner.run(scene, dir)
     }

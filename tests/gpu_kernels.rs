@@ -78,11 +78,11 @@ fn f64v(a: [f32; 4]) -> V {
 fn cell_parity(m: &Model, st: &State) {
     let mut g = gpu(m, st);
     let p = g.params();
-    let mut h = g.buffers();
+    let mut h = g.buffers().unwrap();
     g.run_kernels(&[Kernel::CellClear, Kernel::CellCount]);
     twin::cell_clear(&p, &mut h.cell_counter);
     twin::cell_count(&p, &h.pos, &mut h.cell_counter, &mut h.particle_cell);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(
         d.particle_cell, h.particle_cell,
         "cell_count: cells of the particles"
@@ -100,7 +100,7 @@ fn cell_parity(m: &Model, st: &State) {
     let counts = h.cell_counter.clone();
     g.run_kernels(&[Kernel::CellScan]);
     twin::cell_scan(&p, &h.cell_counter, &mut h.cell_start, &mut h.block_sums);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(
         d.cell_start[..p.n_cells as usize],
         h.cell_start[..p.n_cells as usize],
@@ -109,10 +109,14 @@ fn cell_parity(m: &Model, st: &State) {
     assert_eq!(d.block_sums, h.block_sums, "cell_scan: block totals");
     g.run_kernels(&[Kernel::CellScanBlocks]);
     twin::cell_scan_blocks(&p, &mut h.block_sums);
-    assert_eq!(g.buffers().block_sums, h.block_sums, "cell_scan_blocks");
+    assert_eq!(
+        g.buffers().unwrap().block_sums,
+        h.block_sums,
+        "cell_scan_blocks"
+    );
     g.run_kernels(&[Kernel::CellScanAdd]);
     twin::cell_scan_add(&p, &mut h.cell_counter, &mut h.cell_start, &h.block_sums);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(d.cell_start, h.cell_start, "cell_scan_add: starts");
     assert_eq!(d.cell_counter, h.cell_counter, "cell_scan_add: cursors");
     // Independent check: the starts are the exclusive prefix sum of the counts.
@@ -133,7 +137,7 @@ fn cell_parity(m: &Model, st: &State) {
         &mut h.cell_particles,
         &h.particle_cell,
     );
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     for c in 0..p.n_cells as usize {
         let r = h.cell_start[c] as usize..h.cell_start[c + 1] as usize;
         let mut a = d.cell_particles[r.clone()].to_vec();
@@ -142,7 +146,11 @@ fn cell_parity(m: &Model, st: &State) {
     }
     g.run_kernels(&[Kernel::CellSort]);
     twin::cell_sort(&p, &h.cell_start, &mut h.cell_particles);
-    assert_eq!(g.buffers().cell_particles, h.cell_particles, "cell_sort");
+    assert_eq!(
+        g.buffers().unwrap().cell_particles,
+        h.cell_particles,
+        "cell_sort"
+    );
 }
 
 #[test]
@@ -259,7 +267,7 @@ fn forces_parity(beta: f64, seed: u64) {
     let mut g = gpu(&m, &st);
     let p = g.params();
     // GpuSystem::new already built the cell list and evaluated the forces on the GPU.
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut h = d.clone();
     twin::forces_on(&p, &mut h);
     let (bf, bt) = force_bounds(&p, &h);
@@ -357,11 +365,11 @@ fn integrator_and_rescale_kernels_match_twins() {
     let (m, st) = contact_scene(500, 0.5, 31);
     let mut g = gpu(&m, &st);
     let p = g.params();
-    let h0 = g.buffers();
+    let h0 = g.buffers().unwrap();
     let ns = p.n_spheres as usize;
 
     g.run_kernels(&[Kernel::KickDrift]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut h = h0.clone();
     twin::kick_drift(
         &p,
@@ -402,7 +410,7 @@ fn integrator_and_rescale_kernels_match_twins() {
     // Kick on the new state, starting from identical buffers on both sides.
     g.set_buffers(&h);
     g.run_kernels(&[Kernel::Kick]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let h1 = h.clone();
     twin::kick(
         &p,
@@ -438,7 +446,7 @@ fn integrator_and_rescale_kernels_match_twins() {
     g.set_buffers(&h);
     g.set_scale(0.7);
     g.run_kernels(&[Kernel::Rescale]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut pp = p;
     pp.scale = 0.7;
     twin::rescale(&pp, &mut h.vel, &mut h.omega);
@@ -455,8 +463,8 @@ fn sums_kernel_matches_twin_and_f64() {
     let (m, st) = contact_scene(700, 0.5, 41);
     let mut g = gpu(&m, &st);
     let p = g.params();
-    let s = g.sums();
-    let d = g.buffers();
+    let s = g.sums().unwrap();
+    let d = g.buffers().unwrap();
     let mut h = d.clone();
     twin::sums(
         &p,
@@ -555,7 +563,7 @@ fn whole_steps_match_twin() {
     let (m, st) = contact_scene(500, 0.5, 91);
     let mut g = gpu(&m, &st);
     let p = g.params();
-    let mut h = g.buffers();
+    let mut h = g.buffers().unwrap();
     let mut contact_steps = 0u64;
     let mut max_speed: f64 = 0.0;
     for _ in 0..n_steps {
@@ -569,7 +577,7 @@ fn whole_steps_match_twin() {
         }
     }
     g.step(n_steps);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let sums = |b: &Buffers| {
         let mut part = b.partials.clone();
         twin::sums(&p, &b.vel, &b.force, &b.omega, &b.contact_count, &mut part);

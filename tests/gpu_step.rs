@@ -37,9 +37,9 @@ fn short_run_matches_f64_reference() {
     let (m, st) = dense_mixture(300, 0.9, 51);
     let mut g = gpu(&m, &st);
     assert_eq!(g.pipeline(), Pipeline::Mixture);
-    let s0 = g.sums();
+    let s0 = g.sums().unwrap();
     g.step(n_steps as u32);
-    let s = g.sums();
+    let s = g.sums().unwrap();
     let mut r = RefSim::new(m, st.clone());
     r.step(n_steps);
     let (ks, kr, kw) = kinetic(&m, &r.state);
@@ -140,7 +140,7 @@ fn elastic_run_conserves_energy_to_f32_level() {
     let e0 = energy(&m, &st);
     let mut g = gpu(&m, &st);
     g.step(n_steps as u32);
-    let e_gpu = energy(&m, &g.download());
+    let e_gpu = energy(&m, &g.download().unwrap());
     let mut r = RefSim::new(m, st.clone());
     r.step(n_steps);
     let e_ref = energy(&m, &r.state);
@@ -270,14 +270,14 @@ fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> Collision {
     let p0 = add(st.vel[0], st.vel[1]);
 
     let mut g = gpu(&m, &st);
-    let start = g.download();
+    let start = g.download().unwrap();
     let (mut before, mut touched, mut after, mut steps) = (st.clone(), false, None, 0);
     let mut all_steps = 0;
     for _ in 0..2000 {
-        let prev = g.download();
+        let prev = g.download().unwrap();
         g.step(1);
         all_steps += 1;
-        let c = g.sums().contacts;
+        let c = g.sums().unwrap().contacts;
         if c > 0 {
             steps += 1;
         }
@@ -286,7 +286,7 @@ fn collide(kind: &str, n_spheres: usize, alpha: f64, seed: u64) -> Collision {
             before = prev;
         }
         if c == 0 && touched {
-            after = Some(g.download());
+            after = Some(g.download().unwrap());
             break;
         }
     }
@@ -368,7 +368,7 @@ fn sphere_only_pipeline_for_beta_zero() {
     assert_eq!(g.pipeline(), Pipeline::SpheresOnly);
     assert_eq!(g.rod_buffer_bytes(), 16);
     g.step(10);
-    let s = g.sums();
+    let s = g.sums().unwrap();
     assert_eq!(s.rod_mv2, 0.0);
     assert_eq!(s.rod_iw2, 0.0);
     assert!(s.sphere_mv2 > 0.0);
@@ -390,13 +390,13 @@ fn reproducible_rescale_and_roundtrip() {
     let mut g2 = gpu(&m, &st);
     g1.step(300);
     g2.step(300);
-    let (a, b) = (g1.download(), g2.download());
+    let (a, b) = (g1.download().unwrap(), g2.download().unwrap());
     assert_eq!(a, b, "same state after the same steps");
-    assert_eq!(g1.sums(), g2.sums());
+    assert_eq!(g1.sums().unwrap(), g2.sums().unwrap());
 
-    let s_before: Sums = g1.sums();
+    let s_before: Sums = g1.sums().unwrap();
     g1.rescale(0.5);
-    let s_after = g1.sums();
+    let s_after = g1.sums().unwrap();
     // Σ v² scales by c² = 1/4 exactly up to the f32 rounding of c v (≤ 2ε relative per term).
     for (x, y) in [
         (s_before.sphere_mv2, s_after.sphere_mv2),
@@ -408,7 +408,7 @@ fn reproducible_rescale_and_roundtrip() {
             "rescale: {y} vs {x}/4"
         );
     }
-    let down = g1.download();
+    let down = g1.download().unwrap();
     for i in 0..down.len() {
         for k in 0..3 {
             assert_eq!(
@@ -420,15 +420,15 @@ fn reproducible_rescale_and_roundtrip() {
     }
     // Round trip: upload what was downloaded, download again.
     g2.upload(&down);
-    let again = g2.download();
+    let again = g2.download().unwrap();
     assert_eq!(
         again, down,
         "upload/download round trip of an f32-exact state"
     );
-    let d = g2.download();
+    let d = g2.download().unwrap();
     let original = st;
     let mut g3 = gpu(&m, &original);
-    let back = g3.download();
+    let back = g3.download().unwrap();
     for i in 0..back.len() {
         for k in 0..3 {
             let dx = (back.pos[i][k] - original.pos[i][k]).abs();

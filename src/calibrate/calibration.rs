@@ -3,6 +3,7 @@
 //! Eq. (12), and the predicted cooling-state ratios beside them.
 
 use super::analysis::{AnalysisOptions, curve};
+use super::error::{CalibrateError, Result};
 use super::fit::{DrsFit, fit_d_rs, gamma_o};
 use super::grid::Grid;
 use super::plateau::combine_seeds;
@@ -12,7 +13,6 @@ use super::timeseries::Ratio;
 use crate::geometry::Rod;
 use crate::table::Table;
 use crate::theory::{Method, Temperatures, cooling, reference};
-use anyhow::Context;
 use std::path::Path;
 
 /// Predicted cooling-state ratios (issue 5's `tables/hcs_ratios.csv`), looked up by
@@ -25,10 +25,13 @@ pub struct Predictions {
 impl Predictions {
     /// From a table with columns `xi`, `beta`, `alpha` and any of `t_r_over_t_s`,
     /// `theta_over_t_r`, `t_r_over_t` (units in brackets allowed).
-    pub fn from_table(t: &Table) -> anyhow::Result<Predictions> {
+    pub fn from_table(t: &Table) -> Result<Predictions> {
         let col = |name: &str| {
             t.numbers(name)
-                .with_context(|| format!("predictions table has no column '{name}'"))
+                .ok_or_else(|| CalibrateError::MissingColumn {
+                    table: "predictions",
+                    column: name.to_string(),
+                })
         };
         let (xi, beta, alpha) = (col("xi")?, col("beta")?, col("alpha")?);
         let ratios: Vec<Option<Vec<Option<f64>>>> =
@@ -44,7 +47,7 @@ impl Predictions {
     }
 
     /// Read a predictions CSV.
-    pub fn read(path: &Path) -> anyhow::Result<Predictions> {
+    pub fn read(path: &Path) -> Result<Predictions> {
         Predictions::from_table(&Table::read(path)?)
     }
 
@@ -155,7 +158,7 @@ pub fn calibrate(
     o: &AnalysisOptions,
     runner: &str,
     predictions: Option<&Predictions>,
-) -> anyhow::Result<Calibration> {
+) -> Result<Calibration> {
     let q = Method::Quadrature { rel_tol: 1e-12 };
     let mut fits = Vec::new();
     let mut plateaus = Vec::new();

@@ -3,6 +3,7 @@
 //! when given, predicted ratios and mean-field curves (issue 5's `hcs`/`evolve`).
 
 use super::calibration::{Calibration, Predictions};
+use super::error::{CalibrateError, Result};
 use super::fit::{gamma_o, number_density};
 use super::runner::SceneSpec;
 use super::sweep::{DONE_MARKER, LoadedRun};
@@ -12,7 +13,6 @@ use crate::geometry::Rod;
 use crate::plot::{self, Curve, ErrorCurve};
 use crate::table::Table;
 use crate::theory::{Method, brackets, cooling, reference};
-use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// A fitted `D_RS` for (ξ, α) over all β, as read from `d_rs_fit.csv`.
@@ -35,10 +35,13 @@ pub struct FitPoint {
 }
 
 /// The `beta = all` rows of a `d_rs_fit.csv` table.
-pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
+pub fn fit_points(t: &Table) -> Result<Vec<FitPoint>> {
     let col = |name: &str| {
         t.numbers(name)
-            .with_context(|| format!("d_rs_fit table has no column '{name}'"))
+            .ok_or_else(|| CalibrateError::MissingColumn {
+                table: "d_rs_fit",
+                column: name.to_string(),
+            })
     };
     let (xi, alpha, d, e, ex, rr, chi) = (
         col("xi")?,
@@ -51,12 +54,15 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
     );
     let b = t
         .column("beta")
-        .context("d_rs_fit table has no column 'beta'")?;
+        .ok_or_else(|| CalibrateError::MissingColumn {
+            table: "d_rs_fit",
+            column: "beta".into(),
+        })?;
     let mut v = Vec::new();
     for i in 0..t.rows.len() {
         if t.rows[i][b] == "all" {
-            let need = |x: Option<f64>, what: &str| {
-                x.with_context(|| format!("d_rs_fit row {}: no {what}", i + 1))
+            let need = |x: Option<f64>, what: &'static str| {
+                x.ok_or(CalibrateError::IncompleteFitRow { row: i + 1, what })
             };
             v.push(FitPoint {
                 xi: need(xi[i], "xi")?,
@@ -79,9 +85,13 @@ pub fn scan_runs(
     runs: &Path,
     n: Option<u64>,
     damping: Option<crate::dem::state::Damping>,
-) -> anyhow::Result<Vec<(SceneSpec, Timeseries)>> {
+) -> Result<Vec<(SceneSpec, Timeseries)>> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(runs)
-        .with_context(|| format!("reading {}", runs.display()))?
+        .map_err(|error| CalibrateError::Dir {
+            action: "reading",
+            path: runs.to_path_buf(),
+            error,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join(DONE_MARKER).is_file())
         .collect();
@@ -89,7 +99,10 @@ pub fn scan_runs(
     let mut v = Vec::new();
     for d in dirs {
         let spec: SceneSpec = serde_json::from_str(&std::fs::read_to_string(d.join(DONE_MARKER))?)
-            .with_context(|| format!("{}: bad {DONE_MARKER}", d.display()))?;
+            .map_err(|error| CalibrateError::BadMarker {
+                dir: d.clone(),
+                error,
+            })?;
         if n.is_some_and(|n| n != spec.n) || damping.is_some_and(|x| x != spec.damping) {
             continue;
         }
@@ -135,7 +148,7 @@ pub fn collapse(
     runs: &[(SceneSpec, Timeseries)],
     fits: &[FitPoint],
     seed: u64,
-) -> anyhow::Result<usize> {
+) -> Result<usize> {
     let mut curves = Vec::new();
     for (s, ts) in runs.iter().filter(|r| r.0.seed == seed) {
         let Some(f) = fits.iter().find(|f| f.xi == s.xi && f.alpha == s.alpha) else {
@@ -153,10 +166,9 @@ pub fn collapse(
             .collect();
         curves.push((label(s), pts));
     }
-    anyhow::ensure!(
-        !curves.is_empty(),
-        "no run matches the fits of d_rs_fit.csv (seed {seed})"
-    );
+    if curves.is_empty() {
+        return Err(CalibrateError::NoMatchingRun { seed });
+    }
     plot::collapse(path, &curves)?;
     Ok(curves.len() + 1)
 }
@@ -170,7 +182,7 @@ pub fn ratio_figures(
     predictions: Option<&Predictions>,
     theory: &[(String, Timeseries)],
     seed: u64,
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>> {
     let mut alphas: Vec<f64> = runs.iter().map(|r| r.0.alpha).collect();
     alphas.sort_by(f64::total_cmp);
     alphas.dedup();
@@ -259,7 +271,7 @@ pub fn ratio_figures(
 
 /// Fig. 7 from fits: the calculator's `D_RR` and `D_RS` on a fine ξ grid over the fits'
 /// range, and the fitted `D_RS` per α, all over `⟨1⟩_SS = 4π d²`.
-pub fn d_coefficients(path: &Path, fits: &[FitPoint]) -> anyhow::Result<usize> {
+pub fn d_coefficients(path: &Path, fits: &[FitPoint]) -> Result<usize> {
     let a_ss = brackets::ss();
     let xmax = fits.iter().map(|f| f.xi).fold(4.0, f64::max);
     let q = Method::Quadrature { rel_tol: 1e-10 };
@@ -295,19 +307,31 @@ pub fn d_coefficients(path: &Path, fits: &[FitPoint]) -> anyhow::Result<usize> {
 
 /// The calculator's speed against error from `speed_vs_error.csv` (columns `target`,
 /// `evaluator`, `achieved_rel_error`, `seconds`): one series per (target, evaluator).
-pub fn speed_error(path: &Path, t: &Table) -> anyhow::Result<usize> {
+pub fn speed_error(path: &Path, t: &Table) -> Result<usize> {
     let (tg, ev) = (
         t.column("target")
-            .context("speed_vs_error table has no column 'target'")?,
+            .ok_or_else(|| CalibrateError::MissingColumn {
+                table: "speed_vs_error",
+                column: "target".into(),
+            })?,
         t.column("evaluator")
-            .context("speed_vs_error table has no column 'evaluator'")?,
+            .ok_or_else(|| CalibrateError::MissingColumn {
+                table: "speed_vs_error",
+                column: "evaluator".into(),
+            })?,
     );
     let err = t
         .numbers("achieved_rel_error")
-        .context("speed_vs_error table has no column 'achieved_rel_error'")?;
+        .ok_or_else(|| CalibrateError::MissingColumn {
+            table: "speed_vs_error",
+            column: "achieved_rel_error".into(),
+        })?;
     let sec = t
         .numbers("seconds")
-        .context("speed_vs_error table has no column 'seconds'")?;
+        .ok_or_else(|| CalibrateError::MissingColumn {
+            table: "speed_vs_error",
+            column: "seconds".into(),
+        })?;
     let mut series: Vec<Curve> = Vec::new();
     for (i, row) in t.rows.iter().enumerate() {
         let key = format!("{} / {}", row[tg], row[ev]);
@@ -334,7 +358,7 @@ pub fn write_all(
     dir: &Path,
     predictions: Option<&Predictions>,
     theory: &[(String, Timeseries)],
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>> {
     let fits = fit_points(&Table::parse(&fit_table(cal).to_csv())?)?;
     let mut runs: Vec<(SceneSpec, Timeseries)> = loaded
         .iter()

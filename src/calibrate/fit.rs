@@ -143,28 +143,23 @@ pub fn fit_d_rs(curves: &[CoolingCurve], d_rr: f64, d_rs_guess: f64) -> Result<D
         .iter()
         .all(|c| dgamma_o_d_drs(c.beta) == 0.0 || c.time.is_empty())
     {
-        return Err(HaffError::Numerical(
-            "D_RS is not constrained: no run with 0 < β < 1 in the fit window".into(),
-        ));
+        return Err(HaffError::FitUnconstrained);
     }
     if curves
         .iter()
         .any(|c| c.t_over_t0.iter().any(|x| !(x.is_finite() && *x > 0.0)))
     {
-        return Err(HaffError::Numerical(
-            "fit window holds a non-positive or non-finite temperature".into(),
-        ));
+        return Err(HaffError::FitBadTemperature);
     }
     let problem = Collapse { curves, d_rr };
     let solver = BrentOpt::new(0.0, 10.0 * d_rs_guess).set_tolerance(1e-10, 1e-12);
     let res = Executor::new(Collapse { curves, d_rr }, solver)
         .configure(|s| s.max_iters(500))
         .run()
-        .map_err(|e| HaffError::Numerical(format!("D_RS fit failed: {e}")))?;
-    let d = res
-        .state()
-        .best_param
-        .ok_or_else(|| HaffError::Numerical("D_RS fit returned no parameter".into()))?;
+        .map_err(|e| HaffError::FitFailed {
+            reason: e.to_string(),
+        })?;
+    let d = res.state().best_param.ok_or(HaffError::FitNoParameter)?;
     let (ss, jj) = problem
         .residuals(d)
         .fold((0.0, 0.0), |(s, j2), (r, j)| (s + r * r, j2 + j * j));

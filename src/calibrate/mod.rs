@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod calibration;
+pub mod error;
 pub mod figures;
 pub mod fit;
 pub mod grid;
@@ -19,6 +20,7 @@ pub mod sweep;
 pub mod tables;
 pub mod timeseries;
 
+pub use error::{CalibrateError, RunnerError};
 pub use grid::{Grid, Shard};
 pub use runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
 pub use timeseries::{Ratio, Timeseries};

@@ -7,12 +7,12 @@
 //! `<dir>/run.json`. It may be handed a directory holding a partial run and should then
 //! resume it.
 
+use super::error::{CalibrateError, Result, RunnerError};
 use super::fit::{chi_carnahan_starling, gamma_o, number_density};
 use super::timeseries::Timeseries;
 use crate::dem::state::Damping;
 use crate::geometry::Rod;
 use crate::theory::{Method, cooling};
-use anyhow::Context;
 use rand::SeedableRng;
 use rand_distr_free::normal;
 use std::path::{Path, PathBuf};
@@ -71,7 +71,7 @@ pub const OUTPUTS_PER_DECADE: u32 = 50;
 /// Produces the cooling history of a scene in a directory.
 pub trait SceneRunner: Sync {
     /// Run (or resume) `scene`, writing `dir/timeseries.csv` (and optionally `dir/run.json`).
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()>;
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError>;
     /// Short name for table headers (`dem`, `mean-field`).
     fn name(&self) -> String;
 }
@@ -91,9 +91,9 @@ pub struct ProcessRunner {
 
 impl ProcessRunner {
     /// The runner that calls the current executable's `dem` subcommand.
-    pub fn current() -> anyhow::Result<Self> {
+    pub fn current() -> Result<Self> {
         Ok(ProcessRunner {
-            exe: std::env::current_exe().context("locating the haff executable")?,
+            exe: std::env::current_exe().map_err(CalibrateError::LocateExe)?,
             extra_args: Vec::new(),
         })
     }
@@ -140,13 +140,16 @@ impl ProcessRunner {
 }
 
 impl SceneRunner for ProcessRunner {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError> {
         let resume = dir.join("checkpoint.json").is_file();
         let out = std::process::Command::new(&self.exe)
             .args(self.args(scene, dir, resume))
             .stdin(std::process::Stdio::null())
             .output()
-            .with_context(|| format!("starting {} dem", self.exe.display()))?;
+            .map_err(|error| CalibrateError::StartDem {
+                exe: self.exe.clone(),
+                error,
+            })?;
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
             let line = err
@@ -154,22 +157,28 @@ impl SceneRunner for ProcessRunner {
                 .rev()
                 .find(|l| !l.trim().is_empty())
                 .unwrap_or("(no message)");
-            anyhow::bail!(
-                "haff dem failed for {} ({}): {line}",
-                scene.dir_name(),
-                out.status
-            );
+            return Err(CalibrateError::DemFailed {
+                scene: scene.dir_name(),
+                status: out.status,
+                line: line.to_string(),
+            }
+            .into());
         }
         // the DEM marks a complete run with `"status": "finished: <reason>"` in run.json
         if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("parsing {}/run.json", dir.display()))?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).map_err(|error| CalibrateError::RunJson {
+                    dir: dir.to_path_buf(),
+                    error,
+                })?;
             if let Some(st) = v.get("status").and_then(|s| s.as_str()) {
-                anyhow::ensure!(
-                    st.starts_with("finished"),
-                    "haff dem left {} with status '{st}'",
-                    scene.dir_name()
-                );
+                if !st.starts_with("finished") {
+                    return Err(CalibrateError::DemUnfinished {
+                        scene: scene.dir_name(),
+                        status: st.to_string(),
+                    }
+                    .into());
+                }
             }
         }
         Ok(())
@@ -227,7 +236,7 @@ impl Default for MeanFieldRunner {
 
 impl MeanFieldRunner {
     /// The `D_RS` (units `d²`) the synthetic gas of aspect ratio `xi` uses.
-    pub fn true_d_rs(&self, xi: f64) -> anyhow::Result<f64> {
+    pub fn true_d_rs(&self, xi: f64) -> Result<f64> {
         Ok(self.d_rs_factor * crate::theory::reference::d_rs_closed_form(&Rod::new(xi)?))
     }
 
@@ -237,7 +246,7 @@ impl MeanFieldRunner {
     }
 
     /// The synthetic history of `scene`.
-    pub fn timeseries(&self, scene: &SceneSpec) -> anyhow::Result<Timeseries> {
+    pub fn timeseries(&self, scene: &SceneSpec) -> Result<Timeseries> {
         let rod = Rod::new(scene.xi)?;
         let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
         let g = gamma_o(scene.beta, d_rr, self.true_d_rs(scene.xi)?);
@@ -317,7 +326,7 @@ fn stream_seed(s: &SceneSpec) -> u64 {
 }
 
 impl SceneRunner for MeanFieldRunner {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError> {
         let ts = self.timeseries(scene)?;
         ts.to_table().write(&dir.join("timeseries.csv"))?;
         let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": env!("CARGO_PKG_VERSION") });

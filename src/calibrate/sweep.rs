@@ -9,10 +9,10 @@
 //! `--merge` gives the same tables as one run straight through.
 
 use super::analysis::{AnalysisOptions, RunAnalysis, analyse_run};
+use super::error::{CalibrateError, Result};
 use super::homogeneous::Verdict;
 use super::runner::{SceneRunner, SceneSpec};
 use super::timeseries::Timeseries;
-use anyhow::Context;
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -44,7 +44,7 @@ pub fn run_scenes(
     runner: &dyn SceneRunner,
     runs: &Path,
     progress: &mut dyn FnMut(usize, usize, &SceneSpec, bool),
-) -> anyhow::Result<SweepReport> {
+) -> Result<SweepReport> {
     let mut rep = SweepReport::default();
     for (k, s) in scenes.iter().enumerate() {
         let reused = is_done(s, runs);
@@ -52,12 +52,21 @@ pub fn run_scenes(
             rep.reused += 1;
         } else {
             let dir = runs.join(s.dir_name());
-            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-            runner
-                .run(s, &dir)
-                .with_context(|| format!("scene {}", s.dir_name()))?;
-            Timeseries::read(&dir.join("timeseries.csv"))
-                .with_context(|| format!("scene {}: the runner's output", s.dir_name()))?;
+            std::fs::create_dir_all(&dir).map_err(|error| CalibrateError::Dir {
+                action: "creating",
+                path: dir.clone(),
+                error,
+            })?;
+            runner.run(s, &dir).map_err(|error| CalibrateError::Scene {
+                scene: s.dir_name(),
+                error,
+            })?;
+            Timeseries::read(&dir.join("timeseries.csv")).map_err(|error| {
+                CalibrateError::RunnerOutput {
+                    scene: s.dir_name(),
+                    error,
+                }
+            })?;
             crate::io::write_atomic(&dir.join(DONE_MARKER), serde_json::to_string(s)?.as_bytes())?;
             rep.ran += 1;
         }
@@ -99,20 +108,15 @@ pub fn verdict(dir: &Path) -> Verdict {
 
 /// Read and analyse every run of `scenes` (in parallel; the result keeps their order).
 /// Errors, naming how many and the first, when runs are missing.
-pub fn load_runs(
-    scenes: &[SceneSpec],
-    runs: &Path,
-    o: &AnalysisOptions,
-) -> anyhow::Result<Vec<LoadedRun>> {
+pub fn load_runs(scenes: &[SceneSpec], runs: &Path, o: &AnalysisOptions) -> Result<Vec<LoadedRun>> {
     let missing: Vec<&SceneSpec> = scenes.iter().filter(|s| !is_done(s, runs)).collect();
     if let Some(first) = missing.first() {
-        anyhow::bail!(
-            "{} of {} scenes have not finished in {} (first: {}); run `haff calibrate` or the missing shards first",
-            missing.len(),
-            scenes.len(),
-            runs.display(),
-            first.dir_name()
-        );
+        return Err(CalibrateError::Unfinished {
+            missing: missing.len(),
+            total: scenes.len(),
+            runs: runs.to_path_buf(),
+            first: first.dir_name(),
+        });
     }
     scenes
         .par_iter()

@@ -115,11 +115,10 @@ impl Timeseries {
                 .columns
                 .iter()
                 .position(|c| base_name(c) == name)
-                .ok_or_else(|| {
-                    HaffError::Numerical(format!(
-                        "timeseries.csv has no column '{name}' (columns: {})",
-                        table.columns.join(", ")
-                    ))
+                .ok_or_else(|| HaffError::MissingColumn {
+                    table: "timeseries.csv",
+                    column: name.to_string(),
+                    columns: table.columns.clone(),
                 })?;
             Ok(table
                 .rows
@@ -155,14 +154,16 @@ impl Timeseries {
             homogeneous,
         };
         if ts.time.iter().any(|t| !t.is_finite()) || ts.t.iter().any(|t| !t.is_finite()) {
-            return Err(HaffError::Numerical(
-                "timeseries.csv: every row needs a finite time and T".into(),
-            ));
+            return Err(HaffError::BadRows {
+                table: "timeseries.csv",
+                rule: "every row needs a finite time and T",
+            });
         }
         if ts.time.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(HaffError::Numerical(
-                "timeseries.csv: time must increase from row to row".into(),
-            ));
+            return Err(HaffError::BadRows {
+                table: "timeseries.csv",
+                rule: "time must increase from row to row",
+            });
         }
         Ok(ts)
     }
@@ -173,8 +174,10 @@ impl Timeseries {
             context: format!("reading {}", path.display()),
             source,
         })?;
-        Timeseries::parse(&text)
-            .map_err(|e| HaffError::Numerical(format!("{}: {e}", path.display())))
+        Timeseries::parse(&text).map_err(|e| HaffError::InFile {
+            path: path.to_path_buf(),
+            error: Box::new(e),
+        })
     }
 
     /// The history as CSV in the DEM's column format (units in brackets; NaN → empty).

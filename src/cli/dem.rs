@@ -225,15 +225,17 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
     }
     let (mut sys, driver): (Box<dyn Backend>, DriverState) = match resume {
         Some(ck) if use_gpu => {
-            let st = ck.state.ok_or_else(|| {
-                HaffError::Numerical("the checkpoint holds no particle state".into())
+            let st = ck.state.ok_or_else(|| HaffError::Checkpoint {
+                problem: "the checkpoint holds no particle state",
             })?;
             (Box::new(gpu_system(&model, &st)?), ck.driver)
         }
         Some(ck) => {
             let cpu = ck
                 .cpu
-                .ok_or_else(|| HaffError::Numerical("the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)".into()))?;
+                .ok_or(HaffError::Checkpoint {
+                problem: "the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)",
+            })?;
             (
                 Box::new(CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?),
                 ck.driver,

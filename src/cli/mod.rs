@@ -67,7 +67,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    match e.downcast_ref::<crate::HaffError>() {
+    use crate::calibrate::CalibrateError;
+    let haff =
+        e.downcast_ref::<crate::HaffError>()
+            .or_else(|| match e.downcast_ref::<CalibrateError>() {
+                Some(CalibrateError::Haff(h)) => Some(h),
+                _ => None,
+            });
+    match haff {
         Some(crate::HaffError::OutOfRange { .. }) => 2,
         _ => 1,
     }

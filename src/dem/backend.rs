@@ -93,13 +93,13 @@ impl Backend for crate::dem::gpu::GpuSystem {
         Ok(())
     }
     fn sums(&mut self) -> Result<Sums> {
-        Ok(crate::dem::gpu::GpuSystem::sums(self))
+        Ok(crate::dem::gpu::GpuSystem::sums(self)?)
     }
     fn rescale(&mut self, c: f64) -> Result<()> {
         crate::dem::gpu::GpuSystem::rescale(self, c);
         Ok(())
     }
     fn state(&mut self) -> Result<State> {
-        Ok(self.download())
+        Ok(self.download()?)
     }
 }

@@ -264,9 +264,9 @@ impl CpuSystem {
         let nr = state.n_rods();
         let ns = state.n_spheres;
         if ns + nr != n || state.vel.len() != n || state.omega.len() != nr {
-            return Err(HaffError::Numerical(
-                "inconsistent DEM state: array lengths differ".into(),
-            ));
+            return Err(HaffError::StateShape {
+                what: "inconsistent DEM state",
+            });
         }
         let mut s = Self::bare(model, ns, skin);
         s.pos = state.pos.clone();
@@ -346,9 +346,9 @@ impl CpuSystem {
             || s.omega.len() != s.axis.len()
             || s.torque.len() != s.axis.len()
         {
-            return Err(HaffError::Numerical(
-                "corrupt checkpoint: array lengths differ".into(),
-            ));
+            return Err(HaffError::StateShape {
+                what: "corrupt checkpoint",
+            });
         }
         s.collisions = c.collisions;
         s.last_contacts = c.last_contacts;

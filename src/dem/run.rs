@@ -201,10 +201,10 @@ pub fn run(
             backend,
             started.elapsed().as_secs_f64(),
         );
-        HaffError::Numerical(format!(
-            "DEM run stopped at t = {:.6e}: {msg} (everything written so far is kept)",
-            b2f(st.time)
-        ))
+        HaffError::RunStopped {
+            time: b2f(st.time),
+            reason: msg,
+        }
     };
 
     // Output 0 (t = 0) on a fresh run.
@@ -342,9 +342,7 @@ pub fn run(
             temperature: temps.t,
             fraction,
         }) {
-            return Err(HaffError::Numerical(format!(
-                "DEM run interrupted at t = {time:.6e}; continue it with --resume"
-            )));
+            return Err(HaffError::Interrupted { time });
         }
     }
     let wall = started.elapsed().as_secs_f64();

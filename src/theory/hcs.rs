@@ -402,10 +402,12 @@ pub fn cooling_state_on(
         .copied()
         .min_by(|a, b| a.residual.total_cmp(&b.residual))
     else {
-        return Err(HaffError::Numerical(format!(
-            "no cooling state found for xi = {}, beta = {beta}, alpha = {alpha}: Newton failed from all {tried} starts and along the continuation in xi",
-            rod.xi
-        )));
+        return Err(HaffError::NoCoolingState {
+            xi: rod.xi,
+            beta,
+            alpha,
+            starts: tried,
+        });
     };
     // the root is fixed only up to the round-off of F: σ_z = |J⁻¹| · NOISE · gross
     let j = dyn_.jacobian(first.z);
@@ -414,14 +416,13 @@ pub fn cooling_state_on(
     for r in &roots {
         let close = |i: usize| (r.z[i] - first.z[i]).abs() <= SAME_ROOT + 10.0 * sigma[i];
         if !(close(1) && (dim == 1 || close(0))) {
-            return Err(HaffError::Numerical(format!(
-                "several cooling states found for xi = {}, beta = {beta}, alpha = {alpha}: (T_R/T_S, theta/T_R) = ({}, {}) and ({}, {}); refusing to choose",
-                rod.xi,
-                first.z[0].exp(),
-                first.z[1].exp(),
-                r.z[0].exp(),
-                r.z[1].exp()
-            )));
+            return Err(HaffError::SeveralCoolingStates {
+                xi: rod.xi,
+                beta,
+                alpha,
+                first: (first.z[0].exp(), first.z[1].exp()),
+                second: (r.z[0].exp(), r.z[1].exp()),
+            });
         }
     }
     let z = first.z;

@@ -264,10 +264,10 @@ impl GpuSystem {
 
     /// Raw sums of the current state (reduced on the GPU in f32 per workgroup of 256
     /// particles, partials added here in f64 in workgroup order).
-    pub fn sums(&mut self) -> Sums {
+    pub fn sums(&mut self) -> Result<Sums, GpuError> {
         self.run_kernels(&[Kernel::Sums]);
-        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS);
-        sums_from_partials(&partials)
+        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS)?;
+        Ok(sums_from_partials(&partials))
     }
 
     /// Multiplies every `v` and `ω` by `c` on the GPU. The stored forces are left as they
@@ -280,20 +280,20 @@ impl GpuSystem {
     }
 
     /// The current state in f64 (centres `hi + lo`).
-    pub fn download(&mut self) -> State {
+    pub fn download(&mut self) -> Result<State, GpuError> {
         let nr = self.params.n_rods as usize;
-        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS);
-        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA);
+        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS)?;
+        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA)?;
         axis.truncate(nr);
         omega.truncate(nr);
-        FlatState {
+        Ok(FlatState {
             n_spheres: self.n_spheres,
-            pos: self.read(slot::POS),
-            vel: self.read(slot::VEL),
+            pos: self.read(slot::POS)?,
+            vel: self.read(slot::VEL)?,
             axis,
             omega,
         }
-        .to_state(self.box_len)
+        .to_state(self.box_len))
     }
 
     /// Replaces the state (same `N_S` and `N_R` as at construction; panics otherwise, a
@@ -357,22 +357,22 @@ impl GpuSystem {
     }
 
     /// Host copies of every storage buffer (for the parity tests).
-    pub fn buffers(&mut self) -> Buffers {
-        Buffers {
-            pos: self.read(slot::POS),
-            vel: self.read(slot::VEL),
-            force: self.read(slot::FORCE),
-            axis: self.read(slot::AXIS),
-            omega: self.read(slot::OMEGA),
-            torque: self.read(slot::TORQUE),
-            contact_count: self.read(slot::CONTACT_COUNT),
-            cell_counter: self.read(slot::CELL_COUNT),
-            cell_start: self.read(slot::CELL_START),
-            cell_particles: self.read(slot::CELL_PARTICLES),
-            particle_cell: self.read(slot::PARTICLE_CELL),
-            partials: self.read(slot::PARTIALS),
-            block_sums: self.read(slot::BLOCK_SUMS),
-        }
+    pub fn buffers(&mut self) -> Result<Buffers, GpuError> {
+        Ok(Buffers {
+            pos: self.read(slot::POS)?,
+            vel: self.read(slot::VEL)?,
+            force: self.read(slot::FORCE)?,
+            axis: self.read(slot::AXIS)?,
+            omega: self.read(slot::OMEGA)?,
+            torque: self.read(slot::TORQUE)?,
+            contact_count: self.read(slot::CONTACT_COUNT)?,
+            cell_counter: self.read(slot::CELL_COUNT)?,
+            cell_start: self.read(slot::CELL_START)?,
+            cell_particles: self.read(slot::CELL_PARTICLES)?,
+            particle_cell: self.read(slot::PARTICLE_CELL)?,
+            partials: self.read(slot::PARTIALS)?,
+            block_sums: self.read(slot::BLOCK_SUMS)?,
+        })
     }
 
     /// Overwrites every storage buffer with `b` (same sizes as [`GpuSystem::buffers`]
@@ -412,8 +412,9 @@ impl GpuSystem {
             .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    /// Copies storage buffer `s` back to the host.
-    fn read<T: Pod>(&self, s: usize) -> Vec<T> {
+    /// Copies storage buffer `s` back to the host ([`GpuError::Readback`] when the
+    /// staging buffer cannot be mapped, e.g. after a lost device).
+    fn read<T: Pod>(&self, s: usize) -> Result<Vec<T>, GpuError> {
         let src = &self.buffers.storage[s];
         let size = src.size();
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -437,19 +438,18 @@ impl GpuSystem {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
         match rx.recv() {
             Ok(Ok(())) => {}
-            other => panic!(
-                "{}",
-                GpuError::Readback(format!("mapping failed: {other:?}"))
-            ),
+            other => {
+                return Err(GpuError::Readback(format!("mapping failed: {other:?}")));
+            }
         }
         let out = {
             let view = slice
                 .get_mapped_range()
-                .expect("mapped range of a mapped buffer");
+                .map_err(|e| GpuError::Readback(format!("mapped range: {e:?}")))?;
             bytemuck::cast_slice::<u8, T>(&view).to_vec()
         };
         staging.unmap();
-        out
+        Ok(out)
     }
 }
 
