@@ -27,6 +27,7 @@ pub mod calibrate;
 pub mod cli;
 pub mod dem;
 pub mod error;
+pub mod format;
 pub mod geometry;
 pub mod io;
 pub mod plot;

@@ -34,8 +34,7 @@ pub fn num(x: f64) -> String {
 pub fn measured(x: Option<f64>, err: Option<f64>) -> String {
     match (x, err) {
         (Some(v), Some(e)) if v.is_finite() && e.is_finite() && e > 0.0 => {
-            let decimals = (1 - e.log10().floor() as i32).max(0) as usize;
-            format!("{v:.decimals$}")
+            crate::format::fixed(v, e)
         }
         _ => cell(x),
     }

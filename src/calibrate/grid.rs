@@ -2,7 +2,7 @@
 //! disjoint shards (`--shard i/n`): shard `i/n` takes the scenes whose position `k` in
 //! [`Grid::scenes`] has `k mod n = i − 1`.
 
-use super::runner::{SceneSpec, damping_name};
+use super::runner::SceneSpec;
 use crate::dem::state::Damping;
 use crate::error::HaffError;
 
@@ -101,7 +101,7 @@ impl Grid {
             self.seeds,
             self.n,
             self.eta,
-            damping_name(self.damping),
+            self.damping.name(),
             self.until_temperature
         )
     }

@@ -49,18 +49,10 @@ impl SceneSpec {
             self.alpha,
             self.n,
             self.eta,
-            damping_name(self.damping),
+            self.damping.name(),
             self.until_temperature,
             self.seed
         )
-    }
-}
-
-/// `contact-mass` or `reduced-mass` (the `haff dem --damping` values).
-pub fn damping_name(d: Damping) -> &'static str {
-    match d {
-        Damping::ContactMass => "contact-mass",
-        Damping::ReducedMass => "reduced-mass",
     }
 }
 
@@ -117,7 +109,7 @@ impl ProcessRunner {
             "--until-temperature".into(),
             scene.until_temperature.to_string(),
             "--damping".into(),
-            damping_name(scene.damping).into(),
+            scene.damping.name().into(),
             "--out".into(),
             dir.display().to_string(),
             "--quiet".into(),

@@ -8,10 +8,10 @@
 
 use super::parse;
 use crate::geometry::Rod;
+use crate::table::Table;
 use crate::theory::sampling::Sampler;
 use crate::theory::{Estimate, Method, Temperatures, cooling};
 use crate::units::UNITS_STATEMENT;
-use std::fmt::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -153,47 +153,46 @@ fn timed_median<F: Fn() -> Estimate>(f: F) -> (Estimate, f64) {
     (e, times[times.len() / 2])
 }
 
-/// The CSV text.
+/// The CSV text (through [`crate::table::Table`]).
 pub fn to_csv(rows: &[Row], budget: f64) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# haff {} — speed against error of the calculator's evaluators",
+    let mut t = Table::new([
+        "target",
+        "evaluator",
+        "requested_rel_error",
+        "reported_rel_error",
+        "achieved_rel_error",
+        "samples",
+        "seconds",
+        "rel_variance_per_sample",
+    ]);
+    t.comment(format!(
+        "haff {} — speed against error of the calculator's evaluators",
         env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(
-        s,
-        "# units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads",
+    ))
+    .comment(format!(
+        "units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads",
         rayon::current_num_threads()
-    );
-    let _ = writeln!(
-        s,
-        "# achieved_rel_error is against quadrature at rel. tol 1e-14; reported_rel_error is the evaluator's own (quadrature estimate / one standard error)"
-    );
-    let _ = writeln!(
-        s,
-        "# samplers double their points per bracket until reported <= requested or a {budget} s budget ends; rel_variance_per_sample = N (stderr/value)^2; NA where not applicable"
-    );
-    let _ = writeln!(
-        s,
-        "target,evaluator,requested_rel_error,reported_rel_error,achieved_rel_error,samples,seconds,rel_variance_per_sample"
-    );
+    ))
+    .comment(
+        "achieved_rel_error is against quadrature at rel. tol 1e-14; reported_rel_error is the evaluator's own (quadrature estimate / one standard error)",
+    )
+    .comment(format!(
+        "samplers double their points per bracket until reported <= requested or a {budget} s budget ends; rel_variance_per_sample = N (stderr/value)^2; NA where not applicable"
+    ));
     for r in rows {
         let opt = |x: Option<String>| x.unwrap_or_else(|| "NA".into());
-        let _ = writeln!(
-            s,
-            "{},{},{:e},{:.2e},{:.2e},{},{:.3e},{}",
-            r.target,
-            r.evaluator,
-            r.requested,
-            r.reported,
-            r.achieved,
+        t.rows.push(vec![
+            r.target.to_string(),
+            r.evaluator.to_string(),
+            format!("{:e}", r.requested),
+            format!("{:.2e}", r.reported),
+            format!("{:.2e}", r.achieved),
             opt(r.samples.map(|n| n.to_string())),
-            r.seconds,
-            opt(r.rel_variance_per_sample.map(|v| format!("{v:.3e}")))
-        );
+            format!("{:.3e}", r.seconds),
+            opt(r.rel_variance_per_sample.map(|v| format!("{v:.3e}"))),
+        ]);
     }
-    s
+    t.to_csv()
 }
 
 /// Run `haff accuracy`.

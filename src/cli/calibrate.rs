@@ -14,15 +14,6 @@ use crate::dem::state::Damping;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-/// Contact damping model (`haff dem --damping`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DampingChoice {
-    /// γ from the contact's own effective mass (the kinetic theory's model).
-    ContactMass,
-    /// γ from the reduced mass m/2 for every contact (the paper's choice).
-    ReducedMass,
-}
-
 /// Which simulator produces the cooling histories.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RunnerChoice {
@@ -73,8 +64,8 @@ pub struct CalibrateArgs {
     #[arg(long, value_parser = parse::positive)]
     pub until_temperature: Option<f64>,
     /// Contact damping model of the DEM.
-    #[arg(long, value_enum, default_value_t = DampingChoice::ContactMass)]
-    pub damping: DampingChoice,
+    #[arg(long, value_enum, default_value_t = Damping::ContactMass)]
+    pub damping: Damping,
     /// Simulator.
     #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
     pub runner: RunnerChoice,
@@ -145,10 +136,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         }
         g.until_temperature = t;
     }
-    g.damping = match a.damping {
-        DampingChoice::ContactMass => Damping::ContactMass,
-        DampingChoice::ReducedMass => Damping::ReducedMass,
-    };
+    g.damping = a.damping;
     grid::check_grid(&g)?;
     Ok(g.normalized())
 }

@@ -66,10 +66,10 @@ pub struct DemArgs {
     pub skin: Option<f64>,
     /// Backend: auto, cpu or gpu.
     #[arg(long, value_enum)]
-    pub backend: Option<BackendArg>,
+    pub backend: Option<BackendChoice>,
     /// Dashpot damping model.
     #[arg(long, value_enum)]
-    pub damping: Option<DampingArg>,
+    pub damping: Option<Damping>,
     /// Turn velocity rescaling off.
     #[arg(long)]
     pub no_rescale: bool,
@@ -82,26 +82,6 @@ pub struct DemArgs {
     /// Output directory.
     #[arg(long, default_value = "runs/dem")]
     pub out: PathBuf,
-}
-
-/// `--backend` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum BackendArg {
-    /// GPU if available, else CPU.
-    Auto,
-    /// CPU (rayon, f64).
-    Cpu,
-    /// GPU (wgpu, f32).
-    Gpu,
-}
-
-/// `--damping` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum DampingArg {
-    /// gamma from the contact's own effective mass (default).
-    ContactMass,
-    /// gamma from m/2 for every contact (the paper's choice).
-    ReducedMass,
 }
 
 /// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, theory notes [§5](crate::theory::notes::cooling), Eq. 15) for
@@ -159,17 +139,10 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
         s.output_interval = a.output_interval;
     }
     if let Some(b) = a.backend {
-        s.backend = match b {
-            BackendArg::Auto => BackendChoice::Auto,
-            BackendArg::Cpu => BackendChoice::Cpu,
-            BackendArg::Gpu => BackendChoice::Gpu,
-        };
+        s.backend = b;
     }
     if let Some(d) = a.damping {
-        s.damping = match d {
-            DampingArg::ContactMass => Damping::ContactMass,
-            DampingArg::ReducedMass => Damping::ReducedMass,
-        };
+        s.damping = d;
     }
     if a.no_rescale {
         s.rescale = false;

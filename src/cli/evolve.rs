@@ -3,11 +3,11 @@
 
 use super::parse;
 use crate::geometry::Rod;
+use crate::table::Table;
 use crate::theory::Temperatures;
 use crate::theory::evolution::{self, EvolveOptions};
 use crate::theory::partial::NodeSet;
 use crate::units::UNITS_STATEMENT;
-use std::fmt::Write;
 use std::path::PathBuf;
 
 /// Arguments of `haff evolve`.
@@ -127,60 +127,57 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         b.finish_and_clear();
     }
     let seconds = clock.elapsed().as_secs_f64();
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# haff {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(
-        s,
-        "# xi = {}, beta = {}, alpha = {}, density n = {} d^-3",
-        a.xi, a.beta, a.alpha, a.density
-    );
-    let _ = writeln!(
-        s,
-        "# start (as given, before normalising to T(0) = 1): T_S = {}, T_R = {}, theta = {}{}",
-        start.t_s,
-        start.t_r,
-        start.theta,
-        if a.t_s0.is_none() && a.t_r0.is_none() && a.theta0.is_none() {
-            " (paper: equal energy per degree of freedom)"
-        } else {
-            ""
-        }
-    );
-    let _ = writeln!(
-        s,
-        "# units: {UNITS_STATEMENT}; time in d sqrt(m/T0) at density n (t_DEM = t for a DEM run at the same n); temperatures in T0 = T(0)"
-    );
-    let _ = writeln!(
-        s,
-        "# tau = (1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t with Gamma~_o = {:.15e} d^2 (Eq. 15); T_S is empty without spheres (beta = 1); at beta = 0 T_R, theta are tracer rods",
-        ev.gamma_tilde_o
-    );
-    let _ = writeln!(
-        s,
-        "# method: Dormand-Prince 5(4) in ln T_X, local tolerance {:e}, {} accepted / {} rejected steps, {:.3} s; rates on a {}-point Gauss-Legendre node set; log-spaced output ({} per decade), last row at the stop",
-        a.tol, ev.steps.0, ev.steps.1, seconds, a.nodes, a.points_per_decade
-    );
+    let mut table = Table::new(COLUMNS);
+    table
+        .comment(format!(
+            "haff {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
+            env!("CARGO_PKG_VERSION")
+        ))
+        .comment(format!(
+            "xi = {}, beta = {}, alpha = {}, density n = {} d^-3",
+            a.xi, a.beta, a.alpha, a.density
+        ))
+        .comment(format!(
+            "start (as given, before normalising to T(0) = 1): T_S = {}, T_R = {}, theta = {}{}",
+            start.t_s,
+            start.t_r,
+            start.theta,
+            if a.t_s0.is_none() && a.t_r0.is_none() && a.theta0.is_none() {
+                " (paper: equal energy per degree of freedom)"
+            } else {
+                ""
+            }
+        ))
+        .comment(format!(
+            "units: {UNITS_STATEMENT}; time in d sqrt(m/T0) at density n (t_DEM = t for a DEM run at the same n); temperatures in T0 = T(0)"
+        ))
+        .comment(format!(
+            "tau = (1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t with Gamma~_o = {:.15e} d^2 (Eq. 15); T_S is empty without spheres (beta = 1); at beta = 0 T_R, theta are tracer rods",
+            ev.gamma_tilde_o
+        ))
+        .comment(format!(
+            "method: Dormand-Prince 5(4) in ln T_X, local tolerance {:e}, {} accepted / {} rejected steps, {:.3} s; rates on a {}-point Gauss-Legendre node set; log-spaced output ({} per decade), last row at the stop",
+            a.tol, ev.steps.0, ev.steps.1, seconds, a.nodes, a.points_per_decade
+        ));
     if let Some(why) = &ev.stopped {
-        let _ = writeln!(s, "# STOPPED EARLY: {why}");
+        table.comment(format!("STOPPED EARLY: {why}"));
     }
-    let _ = writeln!(s, "{}", COLUMNS.join(","));
     for p in &ev.points {
         let ts = if a.beta == 1.0 {
             String::new()
         } else {
             format!("{:.15e}", p.temps.t_s)
         };
-        let _ = writeln!(
-            s,
-            "{:.15e},{:.15e},{:.15e},{ts},{:.15e},{:.15e}",
-            p.time, p.tau, p.t, p.temps.t_r, p.temps.theta
-        );
+        table.rows.push(vec![
+            format!("{:.15e}", p.time),
+            format!("{:.15e}", p.tau),
+            format!("{:.15e}", p.t),
+            ts,
+            format!("{:.15e}", p.temps.t_r),
+            format!("{:.15e}", p.temps.theta),
+        ]);
     }
-    crate::io::write_atomic(&a.out, s.as_bytes())?;
+    table.write(&a.out)?;
     eprintln!(
         "wrote {} ({} rows, {} steps, {:.3} s)",
         a.out.display(),

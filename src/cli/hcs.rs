@@ -4,6 +4,7 @@
 use super::{format::sig, format::with_error, parse};
 use crate::HaffError;
 use crate::geometry::Rod;
+use crate::table::Table;
 use crate::theory::hcs::{self, CoolingState, HcsOptions};
 use crate::theory::partial::{self, NodeSet, PartialRates, RateContributions};
 use crate::theory::sampling::Sampler;
@@ -340,24 +341,35 @@ fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
 /// The CSV text of `tables/hcs_ratios.csv`: `#` header lines (units, method, version),
 /// one row per (ξ, β, α). Missing values (no spheres at β = 1) are empty cells.
 pub fn table(opts: HcsOptions) -> crate::Result<String> {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# haff {} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
+    let mut t = Table::new([
+        "xi",
+        "beta",
+        "alpha",
+        "t_r_over_t_s",
+        "t_r_over_t_s_err",
+        "theta_over_t_r",
+        "theta_over_t_r_err",
+        "t_r_over_t",
+        "t_r_over_t_equipartition",
+        "t_s_over_t",
+        "zeta [n d^2 sqrt(T/m)]",
+        "gamma_tilde [d^2]",
+        "gamma_tilde_o [d^2]",
+        "gamma_tilde_over_gamma_o",
+        "relaxation_rate_1 [n d^2 sqrt(T/m)]",
+        "relaxation_rate_2 [n d^2 sqrt(T/m)]",
+        "residual",
+    ]);
+    t.comment(format!(
+        "haff {} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
         env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(
-        s,
-        "# units: {UNITS_STATEMENT}; ratios dimensionless; zeta = -dlnT/dt and relaxation rates in n d^2 sqrt(T/m); Gamma~ in d^2"
-    );
-    let _ = writeln!(s, "# method: {}", method_statement(opts));
-    let _ = writeln!(
-        s,
-        "# t_r_over_t_s and t_s_over_t are empty at beta = 1 (no spheres); *_err: node-set error estimates plus the round-off of the rates (1e-14 of their gross terms), propagated through the inverse Jacobian; relaxation_rate_2 is empty at beta = 1 (one ratio)"
-    );
-    let _ = writeln!(
-        s,
-        "xi,beta,alpha,t_r_over_t_s,t_r_over_t_s_err,theta_over_t_r,theta_over_t_r_err,t_r_over_t,t_r_over_t_equipartition,t_s_over_t,zeta [n d^2 sqrt(T/m)],gamma_tilde [d^2],gamma_tilde_o [d^2],gamma_tilde_over_gamma_o,relaxation_rate_1 [n d^2 sqrt(T/m)],relaxation_rate_2 [n d^2 sqrt(T/m)],residual"
+    ))
+    .comment(format!(
+        "units: {UNITS_STATEMENT}; ratios dimensionless; zeta = -dlnT/dt and relaxation rates in n d^2 sqrt(T/m); Gamma~ in d^2"
+    ))
+    .comment(format!("method: {}", method_statement(opts)))
+    .comment(
+        "t_r_over_t_s and t_s_over_t are empty at beta = 1 (no spheres); *_err: node-set error estimates plus the round-off of the rates (1e-14 of their gross terms), propagated through the inverse Jacobian; relaxation_rate_2 is empty at beta = 1 (one ratio)",
     );
     for &xi in &TABLE_XI {
         let nodes = NodeSet::new(&Rod::new(xi)?, opts.nodes);
@@ -366,31 +378,32 @@ pub fn table(opts: HcsOptions) -> crate::Result<String> {
                 let st = hcs::cooling_state_on(&nodes, beta, alpha, opts)?;
                 let opt = |v: Option<f64>| v.map(|x| format!("{x:.12e}")).unwrap_or_default();
                 let err = |v: Option<f64>| v.map(|x| format!("{x:.1e}")).unwrap_or_default();
-                let _ = writeln!(
-                    s,
-                    "{xi},{beta},{alpha},{},{},{:.12e},{:.1e},{:.12e},{:.12e},{},{},{},{},{:.12e},{:.6e},{},{:.1e}",
+                t.push(vec![
+                    format!("{xi}"),
+                    format!("{beta}"),
+                    format!("{alpha}"),
                     opt(st.t_r_over_t_s),
                     err(st.t_r_over_t_s_err),
-                    st.theta_over_t_r,
-                    st.theta_over_t_r_err,
-                    st.t_r_over_t,
-                    t_r_over_t_equipartition(beta),
+                    format!("{:.12e}", st.theta_over_t_r),
+                    format!("{:.1e}", st.theta_over_t_r_err),
+                    format!("{:.12e}", st.t_r_over_t),
+                    format!("{:.12e}", t_r_over_t_equipartition(beta)),
                     opt(st.t_s_over_t),
                     sig(st.zeta.value, st.zeta.error),
                     sig(st.gamma_tilde.value, st.gamma_tilde.error),
                     sig(st.gamma_tilde_o.value, st.gamma_tilde_o.error),
-                    st.gamma_tilde_over_gamma_o,
-                    st.relaxation_rates[0],
+                    format!("{:.12e}", st.gamma_tilde_over_gamma_o),
+                    format!("{:.6e}", st.relaxation_rates[0]),
                     st.relaxation_rates
                         .get(1)
                         .map(|r| format!("{r:.6e}"))
                         .unwrap_or_default(),
-                    st.residual
-                );
+                    format!("{:.1e}", st.residual),
+                ])?;
             }
         }
     }
-    Ok(s)
+    Ok(t.to_csv())
 }
 
 /// Errors of the derived ratios, propagated linearly from those of `x = T_R/T_S` and

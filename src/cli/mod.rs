@@ -1,11 +1,12 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub use crate::format;
+
 pub mod accuracy;
 pub mod calibrate;
 pub mod dem;
 pub mod evolve;
-pub mod format;
 pub mod gamma;
 pub mod hcs;
 pub mod plot;

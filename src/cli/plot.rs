@@ -1,7 +1,6 @@
 //! `haff plot <kind>`: one SVG figure from the committed tables and the run outputs
 //! alone (paper Figs. 3–7, and the calculator's speed against error).
 
-use super::calibrate::DampingChoice;
 use crate::calibrate::calibration::Predictions;
 use crate::calibrate::figures;
 use crate::calibrate::timeseries::Timeseries;
@@ -45,7 +44,7 @@ pub struct PlotArgs {
     pub n: Option<u64>,
     /// Only runs with this damping model.
     #[arg(long, value_enum)]
-    pub damping: Option<DampingChoice>,
+    pub damping: Option<Damping>,
     /// Which seed's run represents each scene.
     #[arg(long, default_value_t = 1, value_parser = super::parse::count)]
     pub seed: u64,
@@ -62,10 +61,7 @@ pub struct PlotArgs {
 /// Run `haff plot`.
 pub fn run(a: PlotArgs) -> anyhow::Result<()> {
     let fig_dir = a.tables.join("figures");
-    let damping = a.damping.map(|d| match d {
-        DampingChoice::ContactMass => Damping::ContactMass,
-        DampingChoice::ReducedMass => Damping::ReducedMass,
-    });
+    let damping = a.damping;
     match a.kind {
         Kind::Collapse => {
             let out = a.out.unwrap_or_else(|| fig_dir.join("fig6_collapse.svg"));

@@ -11,15 +11,19 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Which backend runs the model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// (the values of `--backend` and of the scene key `backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum BackendChoice {
     /// A GPU adapter when one exists, else the CPU.
     #[default]
+    #[value(help = "GPU if available, else CPU")]
     Auto,
     /// rayon, f64.
+    #[value(help = "CPU (rayon, f64)")]
     Cpu,
     /// wgpu, f32.
+    #[value(help = "GPU (wgpu, f32)")]
     Gpu,
 }
 

@@ -4,15 +4,40 @@
 //! (f32, wgpu) can both own the algorithms (see the model contract in [`crate::dem`]).
 
 /// How the dashpot coefficient `γ` of a contact is chosen (theory notes [§7](crate::theory::notes::simulation)).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+///
+/// Its `clap::ValueEnum` and serde names (`contact-mass`, `reduced-mass`) are the values of
+/// `--damping` and of the scene key `damping`; [`Damping::name`] gives them.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Damping {
     /// `γ` from the contact's own effective mass `μ` (theory notes [§3](crate::theory::notes::collisions)): the model the kinetic
     /// theory assumes, so every contact has restitution `α`. Default.
     #[default]
+    #[value(help = "gamma from the contact's own effective mass (default)")]
     ContactMass,
     /// `γ` from the translational reduced mass `m/2` for every contact (the paper's choice).
+    #[value(help = "gamma from m/2 for every contact (the paper's choice)")]
     ReducedMass,
+}
+
+impl Damping {
+    /// `contact-mass` or `reduced-mass` (the `--damping` and scene-file values).
+    pub fn name(self) -> &'static str {
+        match self {
+            Damping::ContactMass => "contact-mass",
+            Damping::ReducedMass => "reduced-mass",
+        }
+    }
 }
 
 /// Parameters of the contact model and the integrator (reduced units, `crate::units`).

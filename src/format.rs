@@ -1,5 +1,21 @@
-//! Printing numbers with their errors: the value is rounded to the decimal place of the
-//! error's second significant digit, so every printed digit is meaningful.
+//! Numbers with their errors, the one home of the rule "round the value to the decimal
+//! place of its error's second significant digit, so every printed digit is meaningful"
+//! ([`decimals_for`]), in the three forms haff prints: `value ± error` on the terminal
+//! ([`with_error`]), scientific cells ([`sig`]) and fixed-point cells ([`fixed`], through
+//! [`crate::table::measured`]).
+
+/// Decimals that keep a value to the place of `error`'s second significant digit,
+/// `1 − ⌊log₁₀ error⌋` (negative for errors ≥ 10); `error` finite and `> 0`.
+pub fn decimals_for(error: f64) -> i32 {
+    1 - error.log10().floor() as i32
+}
+
+/// `value` in fixed point to the place of `error`'s second significant digit (no
+/// decimals for errors ≥ 10); `error` finite and `> 0`.
+pub fn fixed(value: f64, error: f64) -> String {
+    let decimals = decimals_for(error).max(0) as usize;
+    format!("{value:.decimals$}")
+}
 
 /// `value ± error` with as many decimals as the error supports (two significant digits
 /// of the error). An exact value (`error == 0`) prints in full (shortest round-trip form).
@@ -7,12 +23,13 @@ pub fn with_error(value: f64, error: f64) -> String {
     if !(error.is_finite() && error > 0.0) {
         return format!("{value} (exact)");
     }
-    let place = error.log10().floor() as i32; // leading digit of the error at 10^place
-    let decimals = (1 - place).clamp(0, 17) as usize;
+    let digits = decimals_for(error);
+    let decimals = digits.clamp(0, 17) as usize;
     if value.abs() >= 1e-3 && value.abs() < 1e7 && decimals <= 17 {
         format!("{value:.decimals$} ± {error:.1e}")
     } else {
         let exp = value.abs().log10().floor() as i32;
+        let place = 1 - digits; // the error's leading digit is at 10^place
         let mant_decimals = (exp - place + 1).clamp(0, 17) as usize;
         format!("{value:.mant_decimals$e} ± {error:.1e}")
     }
@@ -25,7 +42,7 @@ pub fn sig(value: f64, error: f64) -> String {
         return format!("{value:.15e}");
     }
     let decimals =
-        (value.abs().log10().floor() - error.log10().floor() + 1.0).clamp(0.0, 15.0) as usize;
+        (value.abs().log10().floor() + f64::from(decimals_for(error))).clamp(0.0, 15.0) as usize;
     format!("{value:.decimals$e}")
 }
 
