@@ -10,38 +10,33 @@
 //!
 //! The scene is built here (simple cubic lattice, isotropic axes, Maxwellian velocities
 //! with T(0) = 1 in every degree of freedom, zero momentum) so the benchmark depends only
-//! on the GPU backend; its stiffness and step follow the contract of `haff::dem` with the
-//! reference speed `v* = 5 √(2/3) √(1 + L²/I)` and ε = 0.01.
+//! on the GPU backend; its stiffness and step are those of `Scene::model` (the contract of
+//! `haff::dem`, ε = 0.01).
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use haff::dem::gpu::{GpuSystem, damping_factor};
+use haff::dem::gpu::GpuSystem;
 use haff::dem::state::{Damping, Model, State};
-use haff::geometry::spherocylinder::Rod;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::PI;
 use std::time::Instant;
 
-/// Model of the contract for ξ, α and N particles at packing fraction η.
+/// Model of the contract ([`haff::dem::scene::Scene::model`], ε = 0.01, 50 steps per
+/// contact) for ξ, α and N particles at packing fraction η, with the stiffness and step of
+/// a mixture (rod tips) whatever β, so every scene of the table runs the same model.
 fn model(n: usize, eta: f64, xi: f64, alpha: f64) -> Model {
-    let rod = Rod::new(xi).expect("xi >= 1");
-    let (r, l, inertia) = (rod.radius, rod.half_length(), rod.inertia);
-    let vstar = 5.0 * (2.0f64 / 3.0).sqrt() * (1.0 + l * l / inertia).sqrt();
-    let k = 0.5 * vstar * vstar / (0.01 * 2.0 * r.min(0.5)).powi(2);
-    let mu_min = 1.0 / (2.0 + 2.0 * l * l / inertia);
-    let gamma = (k * mu_min * damping_factor(alpha)).sqrt();
-    let tc = PI / (k / mu_min - (gamma / (2.0 * mu_min)).powi(2)).sqrt();
-    Model {
-        box_len: (n as f64 * PI / 6.0 / eta).cbrt(),
-        sphere_radius: 0.5,
-        rod_radius: r,
-        rod_half_length: l,
-        rod_inertia: inertia,
-        stiffness: k,
+    haff::dem::scene::Scene {
+        n: n as u64,
+        beta: 0.5,
+        xi,
         alpha,
+        eta,
         damping: Damping::ContactMass,
-        dt: tc / 50.0,
+        until_time: Some(1.0),
+        ..haff::dem::scene::Scene::default()
     }
+    .model()
+    .expect("a valid scene")
 }
 
 fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {

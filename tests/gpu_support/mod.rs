@@ -11,7 +11,6 @@
 #![allow(dead_code)]
 
 use haff::dem::state::{Damping, Model, State};
-use haff::geometry::spherocylinder::Rod;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::PI;
@@ -49,31 +48,23 @@ pub fn box_side(n: usize, eta: f64) -> f64 {
     (n as f64 * PI / 6.0 / eta).cbrt()
 }
 
-/// A model for `xi`, `alpha`, box `b`: overlap tolerance ε = 0.01 of the smallest
-/// diameter at the reference speed `v* = 5 √(2/3) √(1 + L²/I)` (the test scenes' own
-/// choice: five times the rms translational speed, enlarged by the tip speed of a rod
-/// rotating at its equipartition rate), `k = (m/2) v*² / (ε 2 min(r, σ))²`,
-/// `Δt = t_c / 50` with `t_c` of the stiffest contact (rod tips, `1/μ = 2 + 2L²/I`).
+/// The contract's model ([`haff::dem::scene::Scene::model`]: overlap tolerance ε = 0.01,
+/// 50 steps per contact of the stiffest contact) of a mixture of spheres and rods of aspect
+/// ratio `xi` — every contact kind present, so the stiffness and the step are those of rod
+/// tips — in a periodic box of side `b` (the tests place their particles themselves).
 pub fn model(xi: f64, alpha: f64, b: f64, damping: Damping) -> Model {
-    let rod = Rod::new(xi).unwrap();
-    let (r, l, inertia) = (rod.radius, rod.half_length(), rod.inertia);
-    let vstar = 5.0 * (2.0f64 / 3.0).sqrt() * (1.0 + l * l / inertia).sqrt();
-    let dmin = 2.0 * r.min(0.5);
-    let k = 0.5 * vstar * vstar / (0.01 * dmin).powi(2);
-    let mu_min = 1.0 / (2.0 + 2.0 * l * l / inertia);
-    let fac = haff::dem::gpu::damping_factor(alpha);
-    let gamma = (k * mu_min * fac).sqrt();
-    let tc = PI / (k / mu_min - (gamma / (2.0 * mu_min)).powi(2)).sqrt();
-    Model {
-        box_len: b,
-        sphere_radius: 0.5,
-        rod_radius: r,
-        rod_half_length: l,
-        rod_inertia: inertia,
-        stiffness: k,
+    let scene = haff::dem::scene::Scene {
+        n: 4,
+        beta: 0.5,
+        xi,
         alpha,
         damping,
-        dt: tc / 50.0,
+        until_time: Some(1.0),
+        ..haff::dem::scene::Scene::default()
+    };
+    Model {
+        box_len: b,
+        ..scene.model().unwrap()
     }
 }
 
