@@ -16,9 +16,8 @@
 use criterion::{BenchmarkId, Criterion, Throughput};
 use haff::dem::gpu::GpuSystem;
 use haff::dem::state::{Damping, Model, State};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use std::f64::consts::PI;
 use std::time::Instant;
 
 /// Model of the contract ([`haff::dem::scene::Scene::model`], ε = 0.01, 50 steps per
@@ -39,11 +38,7 @@ fn model(n: usize, eta: f64, xi: f64, alpha: f64) -> Model {
     .expect("a valid scene")
 }
 
-fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
-}
+use haff::random::normal as gauss;
 
 /// N particles on a simple cubic lattice (spacing ≥ the rod length at η = 0.007), the
 /// first round((1−β)N) spheres.

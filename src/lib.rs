@@ -31,6 +31,7 @@ pub mod format;
 pub mod geometry;
 pub mod io;
 pub mod plot;
+pub mod random;
 pub mod table;
 pub mod theory;
 pub mod units;

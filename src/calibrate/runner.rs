@@ -12,9 +12,9 @@ use super::fit::{chi_carnahan_starling, gamma_o, number_density};
 use super::timeseries::Timeseries;
 use crate::dem::state::Damping;
 use crate::geometry::Rod;
+use crate::random::normal;
 use crate::theory::{Method, cooling};
 use rand::SeedableRng;
-use rand_distr_free::normal;
 use std::path::{Path, PathBuf};
 
 /// One DEM scene of the sweep (reduced units, `crate::units`; `T(0) = 1`).
@@ -330,22 +330,5 @@ impl SceneRunner for MeanFieldRunner {
     }
     fn name(&self) -> String {
         "mean-field".into()
-    }
-}
-
-/// Standard normal deviates by the polar Box–Muller method (rand 0.9 has no `Normal`
-/// without `rand_distr`).
-mod rand_distr_free {
-    use rand::Rng;
-    /// One standard normal deviate.
-    pub fn normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-        loop {
-            let u: f64 = 2.0 * rng.random::<f64>() - 1.0;
-            let v: f64 = 2.0 * rng.random::<f64>() - 1.0;
-            let s = u * u + v * v;
-            if s > 0.0 && s < 1.0 {
-                return u * (-2.0 * s.ln() / s).sqrt();
-            }
-        }
     }
 }

@@ -10,23 +10,7 @@ use crate::units::MASS;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Standard normal deviate (Box–Muller; `1 − U ∈ (0, 1]` keeps the logarithm finite).
-fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
-/// Isotropic unit vector (normalised Gaussian triple).
-pub(crate) fn random_unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v = [gauss(rng), gauss(rng), gauss(rng)];
-        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if n > 1e-6 {
-            return [v[0] / n, v[1] / n, v[2] / n];
-        }
-    }
-}
+use crate::random::{normal as gauss, unit_vector as random_unit};
 
 /// Build the initial state of `scene` with the box of `model`.
 ///

@@ -359,11 +359,9 @@ impl RsSurface {
 }
 
 /// Isotropic unit vector (Archimedes: `z` uniform on `[−1, 1]`).
+/// ([`crate::random::unit_vector_archimedes`] as a vector).
 pub fn random_unit<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
-    let z = 2.0 * rng.random::<f64>() - 1.0;
-    let phi = 2.0 * PI * rng.random::<f64>();
-    let rho = (1.0 - z * z).max(0.0).sqrt();
-    Vector3::new(rho * phi.cos(), rho * phi.sin(), z)
+    Vector3::from(crate::random::unit_vector_archimedes(rng))
 }
 
 /// Two unit vectors completing `u` to a right-handed orthonormal frame.

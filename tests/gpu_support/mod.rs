@@ -85,9 +85,7 @@ pub fn unit(rng: &mut Xoshiro256PlusPlus) -> V {
 
 /// A standard normal deviate (Box–Muller).
 pub fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+    haff::random::normal(rng)
 }
 
 /// A random gas: `N_S = round((1−β)N)` spheres, then rods; positions by random sequential

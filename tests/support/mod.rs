@@ -5,7 +5,6 @@
 
 use rand::Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use std::f64::consts::PI;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -42,11 +41,9 @@ pub fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
     }
 }
 
-/// Standard normal deviate by Box–Muller (the crate set has no `rand_distr`).
+/// Standard normal deviate ([`haff::random::normal`]).
 pub fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+    haff::random::normal(rng)
 }
 
 /// Mean and standard error of a stream of values.
