@@ -1,12 +1,13 @@
 //! Command-line interface. Each subcommand lives in its own file with its `Args` struct
 //! and a `run` function; physics modules never print, this layer does.
 
+pub use crate::format;
+
 pub mod accuracy;
 pub mod calibrate;
 pub mod completions;
 pub mod dem;
 pub mod evolve;
-pub mod format;
 pub mod gamma;
 pub mod hcs;
 pub mod plot;
@@ -208,7 +209,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    match e.downcast_ref::<crate::HaffError>() {
+    use crate::calibrate::CalibrateError;
+    let haff =
+        e.downcast_ref::<crate::HaffError>()
+            .or_else(|| match e.downcast_ref::<CalibrateError>() {
+                Some(CalibrateError::Haff(h)) => Some(h),
+                _ => None,
+            });
+    match haff {
         Some(crate::HaffError::OutOfRange { .. }) => 2,
         _ => 1,
     }
