@@ -3,9 +3,11 @@
 use crate::cli::parse;
 use crate::dem::backend::Backend;
 use crate::dem::cpu::CpuSystem;
+use crate::dem::engine::Engine;
+use crate::dem::event::EventEngine;
 use crate::dem::init::initial_state;
-use crate::dem::run::{DriverState, Event, RunSetup, load_checkpoint, run};
-use crate::dem::scene::{BackendChoice, Scene, parse_scene_toml};
+use crate::dem::run::{DriverState, Event, RunSetup, load_checkpoint, run, run_engine};
+use crate::dem::scene::{BackendChoice, EngineChoice, Scene, parse_scene_toml};
 use crate::dem::state::Damping;
 use crate::error::HaffError;
 use std::io::IsTerminal;
@@ -68,6 +70,9 @@ pub struct DemArgs {
     /// Dashpot damping model.
     #[arg(long, value_enum)]
     pub damping: Option<DampingArg>,
+    /// Engine: soft (time-stepped spring-dashpot, default) or event (exact hard particles).
+    #[arg(long, value_enum)]
+    pub engine: Option<EngineArg>,
     /// Turn velocity rescaling off.
     #[arg(long)]
     pub no_rescale: bool,
@@ -91,6 +96,15 @@ pub enum BackendArg {
     Cpu,
     /// GPU (wgpu, f32).
     Gpu,
+}
+
+/// `--engine` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum EngineArg {
+    /// Soft spheres and rods, spring-dashpot contacts, velocity Verlet (the paper's model).
+    Soft,
+    /// Event-driven hard spheres and rods: instantaneous collisions with restitution alpha.
+    Event,
 }
 
 /// `--damping` values.
@@ -172,6 +186,32 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
     if a.no_rescale {
         s.rescale = false;
     }
+    if let Some(e) = a.engine {
+        s.engine = match e {
+            EngineArg::Soft => EngineChoice::Soft,
+            EngineArg::Event => EngineChoice::Event,
+        };
+    }
+    if s.engine == EngineChoice::Event {
+        // flags that only the soft engine has
+        let soft_only = [
+            ("--overlap-tol", a.overlap_tol.is_some()),
+            ("--steps-per-contact", a.steps_per_contact.is_some()),
+            ("--skin", a.skin.is_some()),
+            ("--damping", a.damping.is_some()),
+            ("--backend gpu", matches!(a.backend, Some(BackendArg::Gpu))),
+        ];
+        for (flag, given) in soft_only {
+            if given {
+                return Err(HaffError::range(
+                    flag,
+                    "given",
+                    "only the soft engine has it; drop it with --engine event",
+                )
+                .into());
+            }
+        }
+    }
     if s.gamma_tilde_o.is_none() {
         s.gamma_tilde_o = gamma_tilde_o(s.xi, s.beta);
     }
@@ -192,6 +232,9 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         (build_scene(&a, None)?, None)
     };
     let model = scene.model()?;
+    if scene.engine == EngineChoice::Event {
+        return run_event(&a, &scene, &model, resume);
+    }
     let mut notes = Vec::new();
     // `auto`: a hardware GPU when there is one; a software Vulkan driver (lavapipe) is
     // slower than the CPU backend, so `auto` then uses the CPU and says so.
@@ -257,6 +300,60 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         out: Some(&a.out),
         notes,
     };
+    let summary = drive(&a, |on_event| run(sys.as_mut(), &setup, driver, on_event));
+    finish(&a, summary)
+}
+
+/// `haff dem --engine event`: the event-driven engine from a fresh state or its checkpoint.
+fn run_event(
+    a: &DemArgs,
+    scene: &Scene,
+    model: &crate::dem::state::Model,
+    resume: Option<crate::dem::run::Checkpoint>,
+) -> anyhow::Result<()> {
+    let particles = model.particles();
+    let (mut eng, driver) = match resume {
+        Some(ck) => {
+            let e = ck.event.ok_or_else(|| {
+                HaffError::Numerical(
+                    "the checkpoint holds no event-engine state (it was written by the soft engine: resume with --engine soft)".into(),
+                )
+            })?;
+            (EventEngine::from_checkpoint(&particles, &e)?, ck.driver)
+        }
+        None => {
+            let st = initial_state(scene, model)?;
+            (EventEngine::new(&particles, &st)?, DriverState::fresh())
+        }
+    };
+    std::fs::create_dir_all(&a.out).map_err(|source| HaffError::Io {
+        context: format!("creating --out {}", a.out.display()),
+        source,
+    })?;
+    let mut notes = vec![
+        "engine event: exact hard particles; serial event loop (single-threaded by nature)"
+            .to_string(),
+    ];
+    if scene.gamma_tilde_o.is_none() {
+        notes.push("tau column empty: Gamma~_o unknown for this (beta, xi) in this build".into());
+    }
+    let setup = RunSetup {
+        scene,
+        model,
+        out: Some(&a.out),
+        notes,
+    };
+    let summary = drive(a, |on_event| {
+        run_engine(&mut eng as &mut dyn Engine, &setup, driver, on_event)
+    });
+    finish(a, summary)
+}
+
+/// Run `body` with the progress bar and event printing of `haff dem`.
+fn drive(
+    a: &DemArgs,
+    body: impl FnOnce(&mut dyn FnMut(Event) -> bool) -> crate::error::Result<crate::dem::run::Summary>,
+) -> crate::error::Result<crate::dem::run::Summary> {
     let bar = if !a.quiet && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(1000);
         b.set_style(
@@ -298,10 +395,17 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
             true
         }
     };
-    let summary = run(sys.as_mut(), &setup, driver, &mut on_event);
+    let summary = body(&mut on_event);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
+    summary
+}
+
+fn finish(
+    a: &DemArgs,
+    summary: crate::error::Result<crate::dem::run::Summary>,
+) -> anyhow::Result<()> {
     let summary = summary?;
     if !a.quiet {
         let st = &summary.driver;

@@ -1,6 +1,10 @@
-//! The contact law of the model contract ([`crate::dem`], THEORY.md §3, §7): closest
-//! points of the core segments, overlap, normal, lever arms, effective mass, and the linear
-//! spring–dashpot normal force with its torques. Reduced units (`crate::units`).
+//! The contact laws of the model contract ([`crate::dem`], THEORY.md §3, §7), written once
+//! for both engines: closest points of the core segments, overlap, normal, lever arms,
+//! normal velocity and effective mass ([`geometry`], [`normal_kinematics`]); the soft law,
+//! the linear spring–dashpot normal force with its torques ([`pair_force`]); and the hard
+//! law, the instantaneous impulse `J = −(1 + α) μ g` ([`collision_impulse`]). Reduced units
+//! (`crate::units`). The GPU twin (`gpu::twin`) and the WGSL kernel are the only other
+//! copies of the soft law, by design (f32, parity-tested).
 
 use crate::dem::scene::damping_coefficient;
 use crate::dem::state::{Damping, Model};
@@ -165,21 +169,12 @@ pub fn pair_force(a: &Body, b: &Body, box_len: f64, law: &ContactLaw) -> Option<
         return None;
     }
     let n = g.normal;
-    let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
-    let mut vn = dot(dv, n);
-    let mut inv_mu = 2.0;
-    let mut lev_a = [0.0; 3];
-    let mut lev_b = [0.0; 3];
-    if a.rod {
-        lev_a = cross(g.arm_a, n);
-        vn -= dot(a.w, lev_a);
-        inv_mu += dot(lev_a, lev_a) * law.inv_inertia;
-    }
-    if b.rod {
-        lev_b = cross(g.arm_b, n);
-        vn += dot(b.w, lev_b);
-        inv_mu += dot(lev_b, lev_b) * law.inv_inertia;
-    }
+    let NormalKinematics {
+        vn,
+        lev_a,
+        lev_b,
+        inv_mu,
+    } = normal_kinematics(a, b, &g, law.inv_inertia);
     let gamma = if law.reduced_mass {
         law.gamma_reduced
     } else {
@@ -223,4 +218,92 @@ pub fn sphere_pair_force(
     let overlap = contact - dist;
     let f = k * overlap - gamma * vn;
     Some(([f * n[0], f * n[1], f * n[2]], overlap))
+}
+
+/// Normal kinematics of a pair at its contact geometry `g` (THEORY.md §3):
+/// lever arms `a_a = s_a (u_a × n)`, `a_b = s_b (u_b × n)` (zero for spheres),
+/// normal velocity `v_n = (v_b − v_a)·n + ω_b·a_b − ω_a·a_a` (negative while approaching;
+/// units `√(T(0)/m)`), inverse effective mass `1/μ = 1/m_a + 1/m_b + |a_a|²/I + |a_b|²/I`
+/// (units `1/m`, masses 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalKinematics {
+    /// Normal relative velocity `v_n` at the contact point (`g` of the collision rule).
+    pub vn: f64,
+    /// Lever arm `a_a` of body `a`.
+    pub lev_a: [f64; 3],
+    /// Lever arm `a_b` of body `b`.
+    pub lev_b: [f64; 3],
+    /// `1/μ`.
+    pub inv_mu: f64,
+}
+
+/// [`NormalKinematics`] of `a`, `b` at geometry `g`; `inv_inertia = 1/I`.
+#[inline(always)]
+pub fn normal_kinematics(
+    a: &Body,
+    b: &Body,
+    g: &ContactGeometry,
+    inv_inertia: f64,
+) -> NormalKinematics {
+    let n = g.normal;
+    let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
+    let mut vn = dot(dv, n);
+    let mut inv_mu = 2.0;
+    let mut lev_a = [0.0; 3];
+    let mut lev_b = [0.0; 3];
+    if a.rod {
+        lev_a = cross(g.arm_a, n);
+        vn -= dot(a.w, lev_a);
+        inv_mu += dot(lev_a, lev_a) * inv_inertia;
+    }
+    if b.rod {
+        lev_b = cross(g.arm_b, n);
+        vn += dot(b.w, lev_b);
+        inv_mu += dot(lev_b, lev_b) * inv_inertia;
+    }
+    NormalKinematics {
+        vn,
+        lev_a,
+        lev_b,
+        inv_mu,
+    }
+}
+
+/// The hard collision rule (THEORY.md §3; issue 8): at contact, with `g = v_n < 0`
+/// approaching, the impulse `J = −(1 + α) μ g` along `n` acts on `b` (and `−J n` on `a`):
+/// `v_b += J n/m`, `v_a −= J n/m`, `ω_b += J a_b/I`, `ω_a −= J a_a/I`. Then the normal
+/// velocity becomes `g' = −α g` exactly (to round-off) and the kinetic energy changes by
+/// `ΔE = −½ (1 − α²) μ g²`; momentum and the angular momentum about any point are
+/// conserved. Frictionless: `ω` stays perpendicular to the axis (the torque `J a ⊥ u`).
+/// Returns the impulse `J` (units `√(m T(0))`) and `g`, or `None` when not approaching
+/// (`g ≥ 0`: nothing happens).
+#[inline]
+pub fn collision_impulse(
+    a: &mut Body,
+    b: &mut Body,
+    g: &ContactGeometry,
+    inv_inertia: f64,
+    alpha: f64,
+) -> Option<(f64, f64)> {
+    let k = normal_kinematics(a, b, g, inv_inertia);
+    if k.vn >= 0.0 {
+        return None;
+    }
+    let j = -(1.0 + alpha) * k.vn / k.inv_mu;
+    let n = g.normal;
+    for c in 0..3 {
+        b.v[c] += j * n[c];
+        a.v[c] -= j * n[c];
+    }
+    if a.rod {
+        for c in 0..3 {
+            a.w[c] -= j * k.lev_a[c] * inv_inertia;
+        }
+    }
+    if b.rod {
+        for c in 0..3 {
+            b.w[c] += j * k.lev_b[c] * inv_inertia;
+        }
+    }
+    Some((j, k.vn))
 }

@@ -37,7 +37,8 @@
 //! restarts from a checkpoint written after a `step(n)` call reproduces the uninterrupted
 //! run bitwise when it makes the same `step(n)` calls.
 
-use crate::dem::contact::{Body, ContactLaw, cross, dot, pair_force, sphere_pair_force};
+use crate::dem::contact::{Body, ContactLaw, dot, pair_force, sphere_pair_force};
+use crate::dem::flight::{project_perp, rotate, wrap};
 use crate::dem::scene::contact_range;
 use crate::dem::state::{Model, State, Sums};
 use crate::error::{HaffError, Result};
@@ -213,45 +214,6 @@ impl ForceStats {
             new_contacts: self.new_contacts + o.new_contacts,
             contacts: self.contacts + o.contacts,
             max_overlap: self.max_overlap.max(o.max_overlap),
-        }
-    }
-}
-
-#[inline(always)]
-fn rotate(u: [f64; 3], w: [f64; 3], h: f64) -> [f64; 3] {
-    let wn = dot(w, w).sqrt();
-    let phi = wn * h;
-    if phi == 0.0 {
-        return u;
-    }
-    let k = [w[0] / wn, w[1] / wn, w[2] / wn];
-    let (s, c) = phi.sin_cos();
-    let kxu = cross(k, u);
-    let ku = dot(k, u) * (1.0 - c);
-    let r = [
-        u[0] * c + kxu[0] * s + k[0] * ku,
-        u[1] * c + kxu[1] * s + k[1] * ku,
-        u[2] * c + kxu[2] * s + k[2] * ku,
-    ];
-    let n = dot(r, r).sqrt();
-    [r[0] / n, r[1] / n, r[2] / n]
-}
-
-#[inline(always)]
-fn project_perp(w: &mut [f64; 3], u: [f64; 3]) {
-    let p = dot(*w, u);
-    w[0] -= p * u[0];
-    w[1] -= p * u[1];
-    w[2] -= p * u[2];
-}
-
-#[inline(always)]
-fn wrap(x: &mut [f64; 3], b: f64) {
-    for c in x.iter_mut() {
-        if *c >= b {
-            *c -= b;
-        } else if *c < 0.0 {
-            *c += b;
         }
     }
 }

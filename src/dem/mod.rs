@@ -68,6 +68,9 @@
 pub mod backend;
 pub mod contact;
 pub mod cpu;
+pub mod engine;
+pub mod event;
+pub mod flight;
 pub mod gpu;
 pub mod init;
 pub mod observe;

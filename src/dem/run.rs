@@ -1,10 +1,12 @@
-//! The run driver: steps a [`Backend`] to the output times, rescales velocities, checks the
-//! run's health, records observables, writes `timeseries.csv`, `run.json`, snapshots and
+//! The run driver: advances an [`Engine`] (soft or event-driven) to the output times in
+//! physical time, rescales velocities, has the engine check the run's health, records observables, writes `timeseries.csv`, `run.json`, snapshots and
 //! checkpoints under the output directory. It never prints: it reports [`Event`]s to the
 //! caller.
 
 use crate::dem::backend::Backend;
 use crate::dem::cpu::CpuCheckpoint;
+use crate::dem::engine::{Clock, Engine, EngineCheckpoint, HealthMemory, SoftEngine};
+use crate::dem::event::EventCheckpoint;
 use crate::dem::observe::{COLUMNS, Homogeneity, Temperatures, haff_tau, homogeneity};
 use crate::dem::scene::Scene;
 use crate::dem::state::{Model, State};
@@ -13,13 +15,7 @@ use crate::io::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Steps between health checks and rescaling decisions.
-pub const CHECK_STEPS: u64 = 5000;
-/// A run stops when an overlap exceeds this many times the designed tolerance `ε`
-/// (the stiffness makes `ε` the overlap of a contact met at five standard deviations of
-/// the approach speed; three times that is 15 standard deviations, never reached by a
-/// healthy gas).
-pub const OVERLAP_STOP_FACTOR: f64 = 3.0;
+pub use crate::dem::engine::{CHECK_STEPS, OVERLAP_STOP_FACTOR};
 /// Rescale when `T` (simulated) falls below `T_target/2`, to `T_target = 1` (contract).
 pub const RESCALE_BELOW: f64 = 0.5;
 /// Write a checkpoint at least this often (wall-clock seconds), besides every output.
@@ -89,8 +85,11 @@ pub struct Checkpoint {
     pub driver: DriverState,
     /// The exact CPU state (None for backends that cannot restore bitwise).
     pub cpu: Option<CpuCheckpoint>,
-    /// The particle state (always present; what a non-CPU backend resumes from).
+    /// The particle state (what a GPU backend resumes from).
     pub state: Option<State>,
+    /// The exact event-engine state (None for the soft engine).
+    #[serde(default)]
+    pub event: Option<Box<EventCheckpoint>>,
 }
 
 /// How the run ended.
@@ -157,17 +156,33 @@ pub fn output_time(scene: &Scene, k: u64) -> f64 {
     }
 }
 
-/// Run (or continue) the scene on `backend` until its end condition, reporting events.
-/// The callback returns `false` to interrupt the run (as a kill would: the files and the
-/// last checkpoint stay).
+/// Run (or continue) the scene on a soft `backend` (CPU or GPU) until its end condition,
+/// reporting events: [`run_engine`] with the backend behind a [`SoftEngine`].
 pub fn run(
     backend: &mut dyn Backend,
+    setup: &RunSetup,
+    st: DriverState,
+    events: &mut dyn FnMut(Event) -> bool,
+) -> Result<Summary> {
+    let mut eng = SoftEngine {
+        backend,
+        model: *setup.model,
+        overlap_tol: setup.scene.overlap_tol,
+        counts: (setup.scene.n_spheres(), setup.scene.n_rods()),
+    };
+    run_engine(&mut eng, setup, st, events)
+}
+
+/// Run (or continue) the scene on `engine` until its end condition, reporting events.
+/// The callback returns `false` to interrupt the run (as a kill would: the files and the
+/// last checkpoint stay).
+pub fn run_engine(
+    backend: &mut dyn Engine,
     setup: &RunSetup,
     mut st: DriverState,
     events: &mut dyn FnMut(Event) -> bool,
 ) -> Result<Summary> {
     let scene = setup.scene;
-    let model = setup.model;
     let started = std::time::Instant::now();
     let mut last_ckpt = std::time::Instant::now();
     if let Some(r) = &st.finished {
@@ -178,23 +193,16 @@ pub fn run(
         });
     }
     let (ns, nr) = (scene.n_spheres(), scene.n_rods());
-    let dt = model.dt;
     let density = scene.number_density();
-    let d_min = if nr > 0 {
-        2.0 * model.rod_radius.min(model.sphere_radius)
-    } else {
-        2.0 * model.sphere_radius
-    };
-    let overlap_bound = OVERLAP_STOP_FACTOR * scene.overlap_tol * d_min;
     let write =
-        |st: &DriverState, status: &str, backend: &mut dyn Backend, wall: f64| -> Result<()> {
+        |st: &DriverState, status: &str, backend: &mut dyn Engine, wall: f64| -> Result<()> {
             if let Some(out) = setup.out {
                 write_timeseries(&out.join("timeseries.csv"), st)?;
                 write_run_json(&out.join("run.json"), setup, st, backend, status, wall)?;
             }
             Ok(())
         };
-    let stop = |st: &DriverState, backend: &mut dyn Backend, msg: String| -> HaffError {
+    let stop = |st: &DriverState, backend: &mut dyn Engine, msg: String| -> HaffError {
         let _ = write(
             st,
             &format!("stopped: {msg}"),
@@ -218,75 +226,37 @@ pub fn run(
     }
     let end_reason;
     loop {
-        let time = st.time();
         let c = st.scale();
-        // Simulated velocities are C times the physical ones, so one step of Δt covers the
-        // physical time C Δt (T = T_sim/C²). The contract's "Δt / C" is a misprint.
-        let h = dt * c;
-        let to_steps = |t_target: f64| -> u64 { (((t_target - time) / h).ceil().max(1.0)) as u64 };
-        let mut n = CHECK_STEPS - st.steps % CHECK_STEPS;
-        n = n.min(to_steps(output_time(scene, st.next_output)));
+        let mut target = output_time(scene, st.next_output);
         if let Some(te) = scene.until_time {
-            n = n.min(to_steps(te));
+            target = target.min(te);
         }
-        backend.step(n)?;
-        st.steps += n;
-        st.time = (time + n as f64 * h).to_bits();
+        let adv = backend.advance(
+            Clock {
+                time: st.time(),
+                scale: c,
+                steps: st.steps,
+            },
+            target,
+        )?;
+        st.steps += adv.steps;
+        st.time = adv.time.to_bits();
         let time = st.time();
 
-        // --- health -------------------------------------------------------------------
+        // --- health (the engine's own checks) -------------------------------------------
         let s = backend.sums()?;
         let temps = Temperatures::from_sums(&s, ns, nr, c);
-        let peak = backend.take_peak_overlap().unwrap_or(s.max_overlap);
-        let finite = [
-            s.sphere_mv2,
-            s.rod_mv2,
-            s.rod_iw2,
-            s.momentum[0],
-            s.momentum[1],
-            s.momentum[2],
-            peak,
-        ]
-        .iter()
-        .all(|x| x.is_finite());
-        if !finite {
-            return Err(stop(
-                &st,
-                backend,
-                "a kinetic energy, the momentum or an overlap is not finite".into(),
-            ));
+        let mut mem = HealthMemory {
+            t_prev: st.t_prev,
+            contacts_prev: st.contacts_prev,
+            overlap_prev: st.overlap_prev,
+        };
+        if let Err(msg) = backend.check_health(&s, temps.t, c, &mut mem) {
+            return Err(stop(&st, backend, msg));
         }
-        if peak > overlap_bound {
-            return Err(stop(
-                &st,
-                backend,
-                format!(
-                    "an overlap of {:.3e} d exceeds {OVERLAP_STOP_FACTOR} x the tolerance ({overlap_bound:.3e} d); use a smaller --overlap-tol or check the scene",
-                    peak
-                ),
-            ));
-        }
-        if scene.alpha < 1.0 {
-            // Kinetic energy may grow only by the elastic energy stored in the contacts of
-            // the previous check, ≤ contacts · k δ_max²/2, plus round-off.
-            let t_prev = b2f(st.t_prev);
-            let stored = st.contacts_prev as f64 * model.stiffness * b2f(st.overlap_prev).powi(2)
-                / (ns + nr) as f64;
-            if temps.t > t_prev + stored / (c * c) + 1e-9 * t_prev {
-                return Err(stop(
-                    &st,
-                    backend,
-                    format!(
-                        "the energy grew at alpha < 1 (T from {t_prev:.9e} to {:.9e})",
-                        temps.t
-                    ),
-                ));
-            }
-        }
-        st.t_prev = temps.t.to_bits();
-        st.contacts_prev = s.contacts;
-        st.overlap_prev = s.max_overlap.to_bits();
-
+        st.t_prev = mem.t_prev;
+        st.contacts_prev = mem.contacts_prev;
+        st.overlap_prev = mem.overlap_prev;
         // --- output -------------------------------------------------------------------
         let mut wrote = false;
         if time >= output_time(scene, st.next_output) * (1.0 - 1e-12) {
@@ -374,7 +344,7 @@ fn progress_fraction(scene: &Scene, time: f64, t: f64, tau: Option<f64>) -> f64 
 
 /// Append the observables of the current state as a row.
 fn record(
-    backend: &mut dyn Backend,
+    backend: &mut dyn Engine,
     setup: &RunSetup,
     st: &mut DriverState,
     ns: usize,
@@ -397,12 +367,8 @@ fn record(
             indicators: hom,
         });
     }
-    let d_min = if nr > 0 {
-        2.0 * model.rod_radius.min(model.sphere_radius)
-    } else {
-        2.0 * model.sphere_radius
-    };
     let p = s.momentum;
+    let overlap = backend.overlap_column(&s);
     let row: Vec<Option<f64>> = vec![
         Some(time),
         scene
@@ -412,7 +378,7 @@ fn record(
         t.t_s,
         t.t_r,
         t.theta,
-        Some(s.max_overlap / d_min),
+        Some(overlap),
         Some((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() / c),
         backend.collisions().map(|x| x as f64),
         Some(hom.density_dispersion),
@@ -466,7 +432,7 @@ fn write_run_json(
     path: &Path,
     setup: &RunSetup,
     st: &DriverState,
-    backend: &mut dyn Backend,
+    backend: &mut dyn Engine,
     status: &str,
     wall: f64,
 ) -> Result<()> {
@@ -486,12 +452,11 @@ fn write_run_json(
         "time_unit": "d sqrt(m/T(0))",
         "scene": scene,
         "seed": scene.seed,
+        "engine": backend.engine(),
         "backend": backend.name(),
         "adapter": backend.adapter(),
         "wall_time_s_this_invocation": wall,
-        "stiffness_k [T0/d^2]": model.stiffness,
-        "dt [d sqrt(m/T0)]": model.dt,
-        "model": model,
+        "particles": model.particles(),
         "n_spheres": scene.n_spheres(),
         "n_rods": scene.n_rods(),
         "box_side [d]": model.box_len,
@@ -504,17 +469,18 @@ fn write_run_json(
             Some(g) => serde_json::json!({"gamma_tilde_o [d^2]": g, "formula": "tau = (1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t"}),
             None => serde_json::json!({"gamma_tilde_o": null, "why_empty": "no Gamma~_o was given with the scene; the tau column is left empty"}),
         },
-        "health": {
-            "overlap_stop [d]": OVERLAP_STOP_FACTOR * scene.overlap_tol * if scene.n_rods() > 0 { 2.0 * model.rod_radius.min(0.5) } else { 1.0 },
-            "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check (alpha < 1)",
-        },
         "homogeneity": {
             "indicators": "density_dispersion = Var(n_c)/<n_c> on ~10 particles per cell (threshold 1 + 5 sqrt(2/M^3)); flow_energy_ratio = sum_c |P_c|^2/n_c / (M_occ T_tr) (threshold 1 + 5 sqrt(2/(3 M_occ)))",
             "left": hom,
         },
         "notes": setup.notes,
-        "backend_work": backend.work_report(),
     });
+    let mut v = v;
+    if let serde_json::Value::Object(m) = &mut v {
+        for (k, x) in backend.report() {
+            m.insert(k, x);
+        }
+    }
     let text = serde_json::to_string_pretty(&v).map_err(|e| HaffError::Io {
         context: "formatting run.json".into(),
         source: std::io::Error::other(e),
@@ -527,13 +493,12 @@ pub fn checkpoint_path(out: &Path) -> PathBuf {
     out.join("checkpoint.json")
 }
 
-fn save_checkpoint(backend: &mut dyn Backend, setup: &RunSetup, st: &DriverState) -> Result<()> {
+fn save_checkpoint(backend: &mut dyn Engine, setup: &RunSetup, st: &DriverState) -> Result<()> {
     let Some(out) = setup.out else { return Ok(()) };
-    let cpu = backend.exact_checkpoint();
-    let state = if cpu.is_none() {
-        Some(backend.state()?)
-    } else {
-        None
+    let (cpu, state, event) = match backend.checkpoint()? {
+        EngineCheckpoint::SoftCpu(c) => (Some(c), None, None),
+        EngineCheckpoint::SoftState(s) => (None, Some(s), None),
+        EngineCheckpoint::Event(e) => (None, None, Some(e)),
     };
     let c = Checkpoint {
         version: env!("CARGO_PKG_VERSION").into(),
@@ -541,6 +506,7 @@ fn save_checkpoint(backend: &mut dyn Backend, setup: &RunSetup, st: &DriverState
         driver: st.clone(),
         cpu,
         state,
+        event,
     };
     let text = serde_json::to_vec(&c).map_err(|e| HaffError::Io {
         context: "formatting the checkpoint".into(),

@@ -23,6 +23,27 @@ pub enum BackendChoice {
     Gpu,
 }
 
+/// Which engine moves the particles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EngineChoice {
+    /// The soft spring–dashpot DEM with time steps (the paper's model). Default.
+    #[default]
+    Soft,
+    /// The event-driven engine: exact hard particles, instantaneous collisions.
+    Event,
+}
+
+impl EngineChoice {
+    /// `soft` or `event` (the `--engine` values).
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineChoice::Soft => "soft",
+            EngineChoice::Event => "event",
+        }
+    }
+}
+
 /// A DEM scene. Every field has a default; a TOML scene file may set any subset, and
 /// unknown keys are rejected. Units: `m = 1`, `d = 1`, `T(0) = 1`, time in `d √(m/T(0))`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +92,8 @@ pub struct Scene {
     pub skin: f64,
     /// Write an extended-XYZ snapshot at every `snapshot_every`-th output (0 = never).
     pub snapshot_every: u32,
+    /// The engine: `soft` (time-stepped spring–dashpot, default) or `event` (hard).
+    pub engine: EngineChoice,
 }
 
 impl Default for Scene {
@@ -96,6 +119,7 @@ impl Default for Scene {
             gamma_tilde_o: None,
             skin: 1.0,
             snapshot_every: 0,
+            engine: EngineChoice::Soft,
         }
     }
 }
@@ -296,7 +320,20 @@ impl Scene {
                 "too few particles for the box: the box side (N pi/6/eta)^(1/3) must exceed twice the contact range plus skin",
             ));
         }
+        if self.engine == EngineChoice::Event && self.box_len() < 3.0 * contact_range(ns, nr, &rod)
+        {
+            return Err(HaffError::range(
+                "--n (n)",
+                self.n,
+                "too few particles for the event engine: the box side must be at least three contact ranges",
+            ));
+        }
         Ok(())
+    }
+
+    /// What the particles are (engine-neutral half of [`Self::model`]).
+    pub fn particles(&self) -> Result<crate::dem::state::Particles> {
+        Ok(self.model()?.particles())
     }
 
     /// The contact model and time step of the contract ([`crate::dem`]):

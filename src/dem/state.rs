@@ -15,7 +15,9 @@ pub enum Damping {
     ReducedMass,
 }
 
-/// Parameters of the contact model and the integrator (reduced units, `crate::units`).
+/// Parameters of the soft contact model and the integrator (reduced units, `crate::units`):
+/// [`Particles`] and [`SoftContact`] side by side, flat because the GPU parameter block is
+/// built from it (see [`Model::particles`], [`Model::soft_contact`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Model {
     /// Side `B` of the periodic cube (units of `d`).
@@ -36,6 +38,73 @@ pub struct Model {
     pub damping: Damping,
     /// Time step `Δt` (units of `d √(m/T(0))`, simulated clock).
     pub dt: f64,
+}
+
+/// What the particles are, whatever engine moves them (reduced units, `crate::units`):
+/// the box, the radii, the rod's half-length and inertia, and the restitution of their
+/// collisions. The soft engine adds how contacts act ([`SoftContact`]); the event engine
+/// needs nothing more (its contacts are instantaneous impulses).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Particles {
+    /// Side `B` of the periodic cube (units of `d`).
+    pub box_len: f64,
+    /// Sphere radius `σ = 1/2` (units of `d`).
+    pub sphere_radius: f64,
+    /// Rod radius `r` (units of `d`).
+    pub rod_radius: f64,
+    /// Rod half-length `L = l/2` (units of `d`).
+    pub rod_half_length: f64,
+    /// Rod perpendicular moment of inertia `I` (units of `m d²`).
+    pub rod_inertia: f64,
+    /// Normal restitution coefficient `α ∈ (0, 1]`.
+    pub alpha: f64,
+}
+
+/// How contacts act in the soft engine: spring constant, dashpot model, time step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SoftContact {
+    /// Spring constant `k` (units of `T(0)/d²`).
+    pub stiffness: f64,
+    /// Damping model.
+    pub damping: Damping,
+    /// Time step `Δt` (units of `d √(m/T(0))`, simulated clock).
+    pub dt: f64,
+}
+
+impl Model {
+    /// What the particles are (the engine-neutral half of the model).
+    pub fn particles(&self) -> Particles {
+        Particles {
+            box_len: self.box_len,
+            sphere_radius: self.sphere_radius,
+            rod_radius: self.rod_radius,
+            rod_half_length: self.rod_half_length,
+            rod_inertia: self.rod_inertia,
+            alpha: self.alpha,
+        }
+    }
+    /// How the soft engine's contacts act (the soft half of the model).
+    pub fn soft_contact(&self) -> SoftContact {
+        SoftContact {
+            stiffness: self.stiffness,
+            damping: self.damping,
+            dt: self.dt,
+        }
+    }
+    /// The soft model from its two halves.
+    pub fn from_parts(p: Particles, c: SoftContact) -> Model {
+        Model {
+            box_len: p.box_len,
+            sphere_radius: p.sphere_radius,
+            rod_radius: p.rod_radius,
+            rod_half_length: p.rod_half_length,
+            rod_inertia: p.rod_inertia,
+            stiffness: c.stiffness,
+            alpha: p.alpha,
+            damping: c.damping,
+            dt: c.dt,
+        }
+    }
 }
 
 /// Particle state. Spheres are indices `0..n_spheres` of `pos`/`vel`; rods follow, and

@@ -1,0 +1,989 @@
+//! The event-driven engine: exact inelastic hard spheres and spherocylinders, whose cost
+//! grows with the number of collisions, not with time steps (issue 8).
+//!
+//! # Physics (reduced units, `crate::units`: `m = 1`, `d = 1`, `T(0) = 1`)
+//! - **Free flight** is exact ([`crate::dem::flight`]): `x(t) = x₀ + v t`; a rod's axis
+//!   turns about the fixed `ω̂`, `u(t) = u₀ cos|ω|t + (ω̂ × u₀) sin|ω|t`, with `ω ⊥ u`
+//!   forever (no spin about the axis is ever excited). Spheres never rotate.
+//! - **Collision** of `i` and `j` at contact (closest axis points `s_i, s_j`, normal `n`
+//!   from `i` to `j`, THEORY.md §3): lever arms `a_i = s_i (u_i × n)`, normal velocity
+//!   `g = (v_j − v_i)·n + ω_j·a_j − ω_i·a_i < 0`, `1/μ = 1/m_i + 1/m_j + |a_i|²/I + |a_j|²/I`,
+//!   impulse `J = −(1 + α) μ g` along `n`: `v_j += J n/m`, `v_i −= J n/m`,
+//!   `ω_j += J a_j/I`, `ω_i −= J a_i/I`. Then `g' = −α g` and
+//!   `ΔE = −½ (1 − α²) μ g²` exactly ([`crate::dem::contact::collision_impulse`], the one
+//!   home of the rule).
+//! - **Prediction** never misses a contact ([`predict`]): the exact quadratic for two
+//!   spheres; for rods conservative advancement on the exact segment–segment distance with
+//!   the closing-speed bound `V = |v_ij| + L_i|ω_i| + L_j|ω_j|`, then a safeguarded Newton
+//!   polish to round-off in a checked contact region. Invalid states are defined:
+//!   overlapping and approaching collides now; overlapping and receding is ignored until
+//!   separated; the pair just processed is not found again at the same instant.
+//!
+//! # Bookkeeping
+//! Per-particle local times (a particle's stored `x`, `u` are at its own time `t_i` and
+//! are only advanced when it takes part in an event); one pending event per particle
+//! (its earliest collision, or its next cell crossing, which is also the horizon of its
+//! searches); a complete binary tournament tree as the queue ([`queue`]); stale events
+//! dropped by per-particle collision counters; cells of side at least the largest contact
+//! reach (and at least `n^{-1/3}`, about one particle per cell in a dilute gas) with
+//! crossing events under periodic boundaries and the minimum image at prediction time.
+//! The dynamic cell lists are this engine's own (linked lists updated at each crossing):
+//! the soft engine's cell lists are rebuilt in bulk once per epoch (a counting sort of
+//! all particles) and do not fit an engine that moves one particle at a time.
+//!
+//! Velocity rescaling (THEORY.md §7) as in the soft engine: every particle is brought to
+//! the current time, all `v`, `ω` are multiplied by `c`, the clock's origin is moved to
+//! now (keeps the precision of the stored times) and every event is predicted afresh; so
+//! the cost per collision stays constant as the gas cools.
+//!
+//! **Inelastic collapse guard:** a collision of a pair that collided with each other less
+//! than [`QUICK_RECOLLISION`] `d/√(T_sim/m)` ago is counted as a quick re-collision
+//! (reported in run.json); when more than [`COLLAPSE_MIN`] of them, and more than
+//! [`COLLAPSE_FRACTION`] of the collisions, happen within one advance the run stops with
+//! a clear error (the files are kept).
+//!
+//! Temperatures, collision counts and momentum are exact at every instant (velocities are
+//! constant between events); outputs are written at their physical times from the state
+//! advanced in free flight, without disturbing the engine.
+//!
+//! # Determinism
+//! The event loop is serial (the engine is single-threaded by nature: each event depends
+//! on the previous one). Every choice is a function of the event times with ties broken by
+//! particle index (the queue, the earliest of a particle's candidates), never of the order
+//! of the cell lists, so a run restored from a checkpoint (the per-particle state, local
+//! times, counters and pending events, as IEEE bits) continues bitwise like the
+//! uninterrupted run, and the numbers do not depend on the rayon thread count.
+
+pub mod predict;
+pub mod queue;
+
+use crate::dem::contact::{Body, collision_impulse, dot, geometry, min_image};
+use crate::dem::engine::{Advanced, Clock, Engine, EngineCheckpoint, HealthMemory};
+use crate::dem::flight::{project_perp, rotate, wrap};
+use crate::dem::state::{Particles, State, Sums};
+use crate::error::{HaffError, Result};
+use predict::{PairOutcome, PredictStats, rod_pair, sphere_sphere};
+use queue::Tree;
+use serde::{Deserialize, Serialize};
+
+/// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick.
+pub const QUICK_RECOLLISION: f64 = 1e-7;
+/// Quick re-collisions within one advance before the collapse guard may stop the run.
+pub const COLLAPSE_MIN: u64 = 1000;
+/// Fraction of the collisions of one advance that quick re-collisions must exceed to stop.
+pub const COLLAPSE_FRACTION: f64 = 0.01;
+/// Events per advance: at least this many …
+pub const EVENTS_PER_ADVANCE_MIN: u64 = 100_000;
+/// … or this many per particle.
+pub const EVENTS_PER_ADVANCE_PER_PARTICLE: u64 = 20;
+/// A search horizon never exceeds this many `d/√(T_sim/m)` (a particle at rest has no
+/// crossing); the particle is re-checked then.
+pub const MAX_HORIZON: f64 = 100.0;
+/// Relative change of `T` per check above which an elastic run (`α = 1`) is stopped.
+pub const ELASTIC_DRIFT_STOP: f64 = 1e-8;
+
+const NONE: u32 = u32::MAX;
+
+/// What a particle's pending event is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Kind {
+    /// Nothing predicted (time `+∞`).
+    Nothing,
+    /// A collision with `partner`, valid while the partner's counter is `partner_count`.
+    Collision,
+    /// The centre crosses a cell face: `code = 2 · axis + (1 if moving up)`.
+    Cross(u8),
+    /// Search again (the horizon of the last search).
+    Recheck,
+}
+
+/// One particle's pending event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    t: f64,
+    kind: Kind,
+    partner: u32,
+    partner_count: u64,
+}
+
+const NOTHING: Pending = Pending {
+    t: f64::INFINITY,
+    kind: Kind::Nothing,
+    partner: NONE,
+    partner_count: 0,
+};
+
+/// Counters of the work done (run.json, benchmarks).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EventStats {
+    /// Events popped from the queue (all kinds).
+    pub events: u64,
+    /// Collisions carried out.
+    pub collisions: u64,
+    /// Cell crossings.
+    pub cell_crossings: u64,
+    /// Stale collision events dropped (partner collided since).
+    pub stale: u64,
+    /// Re-checks at a search horizon.
+    pub rechecks: u64,
+    /// Predicted contacts found receding when processed (nothing done).
+    pub null_collisions: u64,
+    /// Re-collisions of the same pair within `QUICK_RECOLLISION`.
+    pub quick_recollisions: u64,
+    /// Velocity rescalings (all events predicted afresh).
+    pub rescales: u64,
+    /// Predictor work.
+    pub predict: PredictStats,
+}
+
+/// Dynamic cell lists: cell of each particle, doubly linked lists per cell.
+#[derive(Debug, Clone)]
+struct Grid {
+    nc: usize,
+    side: f64,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    cell: Vec<[u32; 3]>,
+}
+
+impl Grid {
+    fn index(&self, c: [u32; 3]) -> usize {
+        (c[0] as usize * self.nc + c[1] as usize) * self.nc + c[2] as usize
+    }
+    fn insert(&mut self, i: usize) {
+        let k = self.index(self.cell[i]);
+        let h = self.head[k];
+        self.next[i] = h;
+        self.prev[i] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[k] = i as u32;
+    }
+    fn remove(&mut self, i: usize) {
+        let k = self.index(self.cell[i]);
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NONE {
+            self.next[p as usize] = n;
+        } else {
+            self.head[k] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
+    }
+    /// The 27 cells around `c` (distinct: `nc ≥ 3`).
+    fn around(&self, c: [u32; 3]) -> [usize; 27] {
+        let nc = self.nc as u32;
+        let m = |a: u32, d: u32| (a + d + nc - 1) % nc;
+        let mut out = [0usize; 27];
+        let mut q = 0;
+        for dx in 0..3 {
+            for dy in 0..3 {
+                for dz in 0..3 {
+                    out[q] = self.index([m(c[0], dx), m(c[1], dy), m(c[2], dz)]);
+                    q += 1;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The exact state of the event engine (IEEE bits), for checkpoints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EventCheckpoint {
+    /// Number of spheres.
+    pub n_spheres: usize,
+    /// Centres at the local times (bits).
+    pub pos: Vec<[u64; 3]>,
+    /// Velocities (bits).
+    pub vel: Vec<[u64; 3]>,
+    /// Rod axes at the local times (bits).
+    pub axis: Vec<[u64; 3]>,
+    /// Rod angular velocities (bits).
+    pub omega: Vec<[u64; 3]>,
+    /// Local times (bits).
+    pub local_time: Vec<u64>,
+    /// Collision counters.
+    pub counter: Vec<u64>,
+    /// Cell of each particle.
+    pub cell: Vec<[u32; 3]>,
+    /// Pending events: time (bits), kind, partner, partner's counter.
+    pub pending: Vec<(u64, Kind, u32, u64)>,
+    /// Last partner and time (bits) of each particle.
+    pub last: Vec<(u32, u64)>,
+    /// The engine's clock (bits).
+    pub now: u64,
+    /// Quick re-collision window (bits).
+    pub quick_dt: u64,
+    /// Work counters.
+    pub stats: EventStats,
+}
+
+/// The event-driven engine (f64, serial).
+#[derive(Debug, Clone)]
+pub struct EventEngine {
+    p: Particles,
+    ns: usize,
+    inv_i: f64,
+    x: Vec<[f64; 3]>,
+    v: Vec<[f64; 3]>,
+    /// rods only (index `i − N_S`)
+    u: Vec<[f64; 3]>,
+    w: Vec<[f64; 3]>,
+    tl: Vec<f64>,
+    count: Vec<u64>,
+    ev: Vec<Pending>,
+    last: Vec<(u32, f64)>,
+    grid: Grid,
+    tree: Tree,
+    now: f64,
+    quick_dt: f64,
+    stats: EventStats,
+    /// quick re-collisions and collisions of the last advance (collapse guard)
+    chunk_quick: u64,
+    chunk_collisions: u64,
+}
+
+fn bits3(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
+    v.iter()
+        .map(|a| [a[0].to_bits(), a[1].to_bits(), a[2].to_bits()])
+        .collect()
+}
+fn unbits3(v: &[[u64; 3]]) -> Vec<[f64; 3]> {
+    v.iter()
+        .map(|a| {
+            [
+                f64::from_bits(a[0]),
+                f64::from_bits(a[1]),
+                f64::from_bits(a[2]),
+            ]
+        })
+        .collect()
+}
+
+/// Largest centre–centre distance at which two particles present can touch, and the
+/// number density, give the cell side `max(reach, n^{-1/3})` (units of `d`).
+fn cell_count(p: &Particles, ns: usize, nr: usize) -> usize {
+    let mut reach: f64 = 0.0;
+    if ns >= 2 {
+        reach = reach.max(2.0 * p.sphere_radius);
+    }
+    if ns >= 1 && nr >= 1 {
+        reach = reach.max(p.sphere_radius + p.rod_radius + p.rod_half_length);
+    }
+    if nr >= 2 {
+        reach = reach.max(2.0 * (p.rod_radius + p.rod_half_length));
+    }
+    let n = (ns + nr) as f64;
+    let spacing = (p.box_len.powi(3) / n).cbrt();
+    // a hair above the reach, so that round-off in the cell bookkeeping cannot matter
+    let side = (reach * (1.0 + 1e-9)).max(spacing);
+    ((p.box_len / side).floor() as usize).max(1)
+}
+
+impl EventEngine {
+    /// The engine for `particles` from `state` at time 0 (all events predicted).
+    pub fn new(p: &Particles, state: &State) -> Result<Self> {
+        let n = state.len();
+        let ns = state.n_spheres;
+        let nr = state.n_rods();
+        if ns + nr != n || state.vel.len() != n || state.omega.len() != nr {
+            return Err(HaffError::Numerical(
+                "inconsistent DEM state: array lengths differ".into(),
+            ));
+        }
+        let nc = cell_count(p, ns, nr);
+        if nc < 3 {
+            return Err(HaffError::range(
+                "--n (n)",
+                n,
+                "the event engine needs a box of at least three contact ranges per side",
+            ));
+        }
+        let side = p.box_len / nc as f64;
+        let cell_of = |x: [f64; 3]| -> [u32; 3] {
+            let f = |c: f64| ((c / side) as usize).min(nc - 1) as u32;
+            [f(x[0]), f(x[1]), f(x[2])]
+        };
+        let mut x = state.pos.clone();
+        for xi in &mut x {
+            wrap(xi, p.box_len);
+        }
+        let cells: Vec<[u32; 3]> = x.iter().map(|&a| cell_of(a)).collect();
+        let mut e = Self::assemble(
+            p,
+            ns,
+            x,
+            state.vel.clone(),
+            state.axis.clone(),
+            state.omega.clone(),
+            vec![0.0; n],
+            vec![0; n],
+            cells,
+            vec![(NONE, f64::NEG_INFINITY); n],
+            0.0,
+            EventStats::default(),
+        );
+        e.quick_dt = e.quick_window();
+        e.predict_all();
+        Ok(e)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        p: &Particles,
+        ns: usize,
+        x: Vec<[f64; 3]>,
+        v: Vec<[f64; 3]>,
+        u: Vec<[f64; 3]>,
+        w: Vec<[f64; 3]>,
+        tl: Vec<f64>,
+        count: Vec<u64>,
+        cells: Vec<[u32; 3]>,
+        last: Vec<(u32, f64)>,
+        now: f64,
+        stats: EventStats,
+    ) -> Self {
+        let n = x.len();
+        let nc = cell_count(p, ns, n - ns);
+        let mut grid = Grid {
+            nc,
+            side: p.box_len / nc as f64,
+            head: vec![NONE; nc * nc * nc],
+            next: vec![NONE; n],
+            prev: vec![NONE; n],
+            cell: cells,
+        };
+        // insert in descending order so each list runs in ascending index order
+        for i in (0..n).rev() {
+            grid.insert(i);
+        }
+        EventEngine {
+            p: *p,
+            ns,
+            inv_i: if p.rod_inertia > 0.0 {
+                1.0 / p.rod_inertia
+            } else {
+                0.0
+            },
+            x,
+            v,
+            u,
+            w,
+            tl,
+            count,
+            ev: vec![NOTHING; n],
+            last,
+            grid,
+            tree: Tree::new(&vec![f64::INFINITY; n]),
+            now,
+            quick_dt: QUICK_RECOLLISION,
+            stats,
+            chunk_quick: 0,
+            chunk_collisions: 0,
+        }
+    }
+
+    /// Restore from a checkpoint (bitwise: the continued run equals the uninterrupted one).
+    pub fn from_checkpoint(p: &Particles, c: &EventCheckpoint) -> Result<Self> {
+        let n = c.pos.len();
+        let ns = c.n_spheres;
+        if ns > n
+            || c.vel.len() != n
+            || c.axis.len() != n - ns
+            || c.omega.len() != n - ns
+            || c.local_time.len() != n
+            || c.counter.len() != n
+            || c.cell.len() != n
+            || c.pending.len() != n
+            || c.last.len() != n
+        {
+            return Err(HaffError::Numerical(
+                "corrupt event checkpoint: array lengths differ".into(),
+            ));
+        }
+        let nc = cell_count(p, ns, n - ns) as u32;
+        if c.cell.iter().any(|a| a.iter().any(|&k| k >= nc)) {
+            return Err(HaffError::Numerical(
+                "corrupt event checkpoint: a cell index is out of range".into(),
+            ));
+        }
+        let mut e = Self::assemble(
+            p,
+            ns,
+            unbits3(&c.pos),
+            unbits3(&c.vel),
+            unbits3(&c.axis),
+            unbits3(&c.omega),
+            c.local_time.iter().map(|&b| f64::from_bits(b)).collect(),
+            c.counter.clone(),
+            c.cell.clone(),
+            c.last
+                .iter()
+                .map(|&(k, t)| (k, f64::from_bits(t)))
+                .collect(),
+            f64::from_bits(c.now),
+            c.stats,
+        );
+        e.quick_dt = f64::from_bits(c.quick_dt);
+        let times: Vec<f64> = c.pending.iter().map(|q| f64::from_bits(q.0)).collect();
+        e.ev = c
+            .pending
+            .iter()
+            .map(|&(t, kind, partner, partner_count)| Pending {
+                t: f64::from_bits(t),
+                kind,
+                partner,
+                partner_count,
+            })
+            .collect();
+        e.tree = Tree::new(&times);
+        Ok(e)
+    }
+
+    /// The exact internal state (see [`EventCheckpoint`]).
+    pub fn checkpoint_data(&self) -> EventCheckpoint {
+        EventCheckpoint {
+            n_spheres: self.ns,
+            pos: bits3(&self.x),
+            vel: bits3(&self.v),
+            axis: bits3(&self.u),
+            omega: bits3(&self.w),
+            local_time: self.tl.iter().map(|t| t.to_bits()).collect(),
+            counter: self.count.clone(),
+            cell: self.grid.cell.clone(),
+            pending: self
+                .ev
+                .iter()
+                .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
+                .collect(),
+            last: self.last.iter().map(|&(k, t)| (k, t.to_bits())).collect(),
+            now: self.now.to_bits(),
+            quick_dt: self.quick_dt.to_bits(),
+            stats: self.stats,
+        }
+    }
+
+    /// Work counters.
+    pub fn stats(&self) -> EventStats {
+        self.stats
+    }
+
+    /// The engine's (simulated) clock.
+    pub fn now(&self) -> f64 {
+        self.now
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True without particles.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Quick re-collision window `QUICK_RECOLLISION d/√(T_sim/m)` at the current energy.
+    fn quick_window(&self) -> f64 {
+        let s = self.raw_sums();
+        let t = (s.sphere_mv2 + s.rod_mv2 + s.rod_iw2) / self.x.len().max(1) as f64;
+        if t > 0.0 {
+            QUICK_RECOLLISION / t.sqrt()
+        } else {
+            QUICK_RECOLLISION
+        }
+    }
+
+    /// Particle `i` as a contact body at time `t` (free flight from its local time).
+    #[inline]
+    fn body_at(&self, i: usize, t: f64) -> Body {
+        let h = t - self.tl[i];
+        let mut x = self.x[i];
+        let v = self.v[i];
+        for c in 0..3 {
+            x[c] += v[c] * h;
+        }
+        wrap(&mut x, self.p.box_len);
+        if i >= self.ns {
+            let k = i - self.ns;
+            Body {
+                x,
+                v,
+                u: rotate(self.u[k], self.w[k], h),
+                w: self.w[k],
+                half_len: self.p.rod_half_length,
+                radius: self.p.rod_radius,
+                rod: true,
+            }
+        } else {
+            Body {
+                x,
+                v,
+                u: [0.0, 0.0, 1.0],
+                w: [0.0; 3],
+                half_len: 0.0,
+                radius: self.p.sphere_radius,
+                rod: false,
+            }
+        }
+    }
+
+    /// Bring particle `i` to time `t` (its stored state and local time).
+    #[inline]
+    fn sync(&mut self, i: usize, t: f64) {
+        let h = t - self.tl[i];
+        if h != 0.0 {
+            let v = self.v[i];
+            for c in 0..3 {
+                self.x[i][c] += v[c] * h;
+            }
+            if i >= self.ns {
+                let k = i - self.ns;
+                self.u[k] = rotate(self.u[k], self.w[k], h);
+            }
+        }
+        self.tl[i] = t;
+    }
+
+    /// Next cell crossing of particle `i`: absolute time and code `2·axis + up`.
+    fn crossing(&self, i: usize) -> (f64, u8) {
+        let (x, v, c) = (self.x[i], self.v[i], self.grid.cell[i]);
+        let side = self.grid.side;
+        let nc = self.grid.nc as u32;
+        let mut best = (f64::INFINITY, 0u8);
+        for a in 0..3 {
+            let dt = if v[a] > 0.0 {
+                let edge = if c[a] + 1 == nc {
+                    self.p.box_len
+                } else {
+                    (c[a] + 1) as f64 * side
+                };
+                (edge - x[a]) / v[a]
+            } else if v[a] < 0.0 {
+                (c[a] as f64 * side - x[a]) / v[a]
+            } else {
+                f64::INFINITY
+            };
+            let dt = dt.max(0.0);
+            if dt < best.0 {
+                best = (dt, 2 * a as u8 + (v[a] > 0.0) as u8);
+            }
+        }
+        (self.tl[i] + best.0, best.1)
+    }
+
+    /// Predict particle `i`'s next event from the current time and put it in the queue.
+    fn predict(&mut self, i: usize) {
+        let now = self.now;
+        let (tc, code) = self.crossing(i);
+        let cap = now + MAX_HORIZON / self.quick_window_speed();
+        let mut best = if tc <= cap {
+            Pending {
+                t: tc,
+                kind: Kind::Cross(code),
+                partner: NONE,
+                partner_count: 0,
+            }
+        } else {
+            Pending {
+                t: cap,
+                kind: Kind::Recheck,
+                partner: NONE,
+                partner_count: 0,
+            }
+        };
+        let bi = self.body_at(i, now);
+        let b = self.p.box_len;
+        let (lp, lt) = self.last[i];
+        let cells = self.grid.around(self.grid.cell[i]);
+        let mut st = self.stats.predict;
+        for &cell in &cells {
+            let mut k = self.grid.head[cell];
+            while k != NONE {
+                let ku = k as usize;
+                k = self.grid.next[ku];
+                if ku == i {
+                    continue;
+                }
+                let bk = self.body_at(ku, now);
+                let r = min_image(bi.x, bk.x, b);
+                let horizon = best.t - now;
+                let tau = if !bi.rod && !bk.rod {
+                    let dv = [bk.v[0] - bi.v[0], bk.v[1] - bi.v[1], bk.v[2] - bi.v[2]];
+                    st.pairs += 1;
+                    match sphere_sphere(r, dv, bi.radius + bk.radius) {
+                        Some(t) if t <= horizon => PairOutcome::Contact(t),
+                        _ => PairOutcome::Clear,
+                    }
+                } else {
+                    let mut a0 = bi;
+                    a0.x = [0.0; 3];
+                    let mut b0 = bk;
+                    b0.x = r;
+                    rod_pair(&a0, &b0, horizon, self.inv_i, &mut st)
+                };
+                match tau {
+                    PairOutcome::Contact(tau) => {
+                        if tau == 0.0 && lp == k_of(ku) && lt == now {
+                            continue; // the pair just processed, at the same instant
+                        }
+                        let t = now + tau;
+                        let earlier = t < best.t
+                            || (t == best.t
+                                && best.kind == Kind::Collision
+                                && k_of(ku) < best.partner);
+                        if earlier {
+                            best = Pending {
+                                t,
+                                kind: Kind::Collision,
+                                partner: ku as u32,
+                                partner_count: self.count[ku],
+                            };
+                        }
+                    }
+                    PairOutcome::ClearUntil(tau) => {
+                        let t = now + tau;
+                        if t < best.t {
+                            best = Pending {
+                                t,
+                                kind: Kind::Recheck,
+                                partner: NONE,
+                                partner_count: 0,
+                            };
+                        }
+                    }
+                    PairOutcome::Clear => {}
+                }
+            }
+        }
+        self.stats.predict = st;
+        self.ev[i] = best;
+        self.tree.set(i, best.t);
+    }
+
+    /// `√(T_sim/m)` scale used for the horizon cap: the inverse of `quick_dt`'s factor.
+    fn quick_window_speed(&self) -> f64 {
+        QUICK_RECOLLISION / self.quick_dt
+    }
+
+    fn predict_all(&mut self) {
+        for i in 0..self.x.len() {
+            self.predict(i);
+        }
+    }
+
+    /// Process the earliest event (already at `self.now`).
+    fn process(&mut self, i: usize) {
+        let e = self.ev[i];
+        self.stats.events += 1;
+        match e.kind {
+            Kind::Nothing => {
+                self.ev[i] = NOTHING;
+                self.tree.set(i, f64::INFINITY);
+            }
+            Kind::Recheck => {
+                self.stats.rechecks += 1;
+                self.predict(i);
+            }
+            Kind::Cross(code) => {
+                self.stats.cell_crossings += 1;
+                let t = self.now;
+                self.sync(i, t);
+                let a = (code / 2) as usize;
+                let up = code % 2 == 1;
+                self.grid.remove(i);
+                let nc = self.grid.nc as u32;
+                let mut c = self.grid.cell[i];
+                if up {
+                    if c[a] + 1 == nc {
+                        c[a] = 0;
+                        self.x[i][a] = 0.0;
+                    } else {
+                        c[a] += 1;
+                        self.x[i][a] = c[a] as f64 * self.grid.side;
+                    }
+                } else if c[a] == 0 {
+                    c[a] = nc - 1;
+                    self.x[i][a] = self.p.box_len;
+                } else {
+                    self.x[i][a] = c[a] as f64 * self.grid.side;
+                    c[a] -= 1;
+                }
+                self.grid.cell[i] = c;
+                self.grid.insert(i);
+                self.predict(i);
+            }
+            Kind::Collision => {
+                let j = e.partner as usize;
+                if self.count[j] != e.partner_count {
+                    self.stats.stale += 1;
+                    self.predict(i);
+                    return;
+                }
+                let t = self.now;
+                self.sync(i, t);
+                self.sync(j, t);
+                let (mut bi, mut bj) = (self.body_at(i, t), self.body_at(j, t));
+                let g = geometry(&bi, &bj, self.p.box_len);
+                match collision_impulse(&mut bi, &mut bj, &g, self.inv_i, self.p.alpha) {
+                    Some(_) => {
+                        self.v[i] = bi.v;
+                        self.v[j] = bj.v;
+                        for (q, b) in [(i, &bi), (j, &bj)] {
+                            if q >= self.ns {
+                                let mut w = b.w;
+                                project_perp(&mut w, b.u);
+                                self.w[q - self.ns] = w;
+                            }
+                        }
+                        self.count[i] += 1;
+                        self.count[j] += 1;
+                        self.stats.collisions += 1;
+                        self.chunk_collisions += 1;
+                        if self.last[i].0 == j as u32 && t - self.last[i].1 < self.quick_dt {
+                            self.stats.quick_recollisions += 1;
+                            self.chunk_quick += 1;
+                        }
+                        self.last[i] = (j as u32, t);
+                        self.last[j] = (i as u32, t);
+                    }
+                    None => {
+                        self.stats.null_collisions += 1;
+                    }
+                }
+                self.predict(i);
+                self.predict(j);
+            }
+        }
+    }
+
+    /// Run events up to the simulated time `t_end` (or `max_events` events); returns
+    /// whether `t_end` was reached (then the clock stands at `t_end`).
+    pub fn run_until(&mut self, t_end: f64, max_events: u64) -> bool {
+        for _ in 0..max_events {
+            let (i, t) = self.tree.first();
+            if t > t_end {
+                self.now = t_end;
+                return true;
+            }
+            self.now = t;
+            self.process(i);
+        }
+        false
+    }
+
+    /// Raw sums (simulated units) at the current time.
+    pub fn raw_sums(&self) -> Sums {
+        let ns = self.ns;
+        let mut s = Sums::default();
+        for (i, v) in self.v.iter().enumerate() {
+            let e = dot(*v, *v);
+            if i < ns {
+                s.sphere_mv2 += e;
+            } else {
+                s.rod_mv2 += e;
+            }
+            for c in 0..3 {
+                s.momentum[c] += v[c];
+            }
+        }
+        let mut w2 = 0.0;
+        for w in &self.w {
+            w2 += dot(*w, *w);
+        }
+        s.rod_iw2 = self.p.rod_inertia * w2;
+        s
+    }
+
+    /// The particle state at the current time (free flight from the local times).
+    pub fn current_state(&self) -> State {
+        let n = self.x.len();
+        let mut st = State {
+            n_spheres: self.ns,
+            pos: Vec::with_capacity(n),
+            vel: self.v.clone(),
+            axis: Vec::with_capacity(n - self.ns),
+            omega: self.w.clone(),
+        };
+        for i in 0..n {
+            let b = self.body_at(i, self.now);
+            st.pos.push(b.x);
+            if i >= self.ns {
+                st.axis.push(b.u);
+            }
+        }
+        st
+    }
+
+    /// Largest overlap `R_i + R_j − dist` over all pairs at the current time (0 if none;
+    /// units of `d`), from the cell lists.
+    pub fn max_overlap(&self) -> f64 {
+        let n = self.x.len();
+        let bodies: Vec<Body> = (0..n).map(|i| self.body_at(i, self.now)).collect();
+        let mut worst: f64 = 0.0;
+        for i in 0..n {
+            for &cell in &self.grid.around(self.grid.cell[i]) {
+                let mut k = self.grid.head[cell];
+                while k != NONE {
+                    let ku = k as usize;
+                    k = self.grid.next[ku];
+                    if ku <= i {
+                        continue;
+                    }
+                    let g = geometry(&bodies[i], &bodies[ku], self.p.box_len);
+                    worst = worst.max(g.overlap);
+                }
+            }
+        }
+        worst
+    }
+
+    /// Multiply all velocities by `c` at the current time (all particles brought to now,
+    /// the clock's origin moved to now, every event predicted afresh).
+    pub fn scale_velocities(&mut self, c: f64) {
+        let now = self.now;
+        for i in 0..self.x.len() {
+            self.sync(i, now);
+            self.tl[i] = 0.0;
+            let (lp, lt) = self.last[i];
+            self.last[i] = (lp, lt - now);
+            for a in 0..3 {
+                self.v[i][a] *= c;
+            }
+        }
+        for w in &mut self.w {
+            for a in 0..3 {
+                w[a] *= c;
+            }
+        }
+        self.now = 0.0;
+        self.stats.rescales += 1;
+        self.quick_dt = self.quick_window();
+        self.predict_all();
+    }
+
+    fn d_min(&self) -> f64 {
+        if self.x.len() > self.ns {
+            2.0 * self.p.rod_radius.min(self.p.sphere_radius)
+        } else {
+            2.0 * self.p.sphere_radius
+        }
+    }
+}
+
+#[inline(always)]
+fn k_of(k: usize) -> u32 {
+    k as u32
+}
+
+impl Engine for EventEngine {
+    fn name(&self) -> &'static str {
+        "event"
+    }
+    fn engine(&self) -> &'static str {
+        "event"
+    }
+    fn adapter(&self) -> String {
+        "CPU, one thread (serial event loop), f64".into()
+    }
+    fn advance(&mut self, clock: Clock, target: f64) -> Result<Advanced> {
+        let n = self.x.len() as u64;
+        let budget = EVENTS_PER_ADVANCE_MIN.max(EVENTS_PER_ADVANCE_PER_PARTICLE * n);
+        let now0 = self.now;
+        let t_end = now0 + (target - clock.time) / clock.scale;
+        self.chunk_quick = 0;
+        self.chunk_collisions = 0;
+        let reached = self.run_until(t_end, budget);
+        Ok(Advanced {
+            time: if reached {
+                target
+            } else {
+                clock.time + clock.scale * (self.now - now0)
+            },
+            steps: 0,
+        })
+    }
+    fn sums(&mut self) -> Result<Sums> {
+        Ok(self.raw_sums())
+    }
+    fn rescale(&mut self, c: f64) -> Result<()> {
+        self.scale_velocities(c);
+        Ok(())
+    }
+    fn state(&mut self) -> Result<State> {
+        Ok(self.current_state())
+    }
+    fn collisions(&self) -> Option<u64> {
+        Some(self.stats.collisions)
+    }
+    fn check_health(
+        &mut self,
+        s: &Sums,
+        t: f64,
+        _c: f64,
+        mem: &mut HealthMemory,
+    ) -> std::result::Result<(), String> {
+        let finite = [
+            s.sphere_mv2,
+            s.rod_mv2,
+            s.rod_iw2,
+            s.momentum[0],
+            s.momentum[1],
+            s.momentum[2],
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        if !finite {
+            return Err("a kinetic energy or the momentum is not finite".into());
+        }
+        let t_prev = f64::from_bits(mem.t_prev);
+        if self.p.alpha < 1.0 {
+            if t > t_prev * (1.0 + 1e-12) {
+                return Err(format!(
+                    "the energy grew at alpha < 1 (T from {t_prev:.15e} to {t:.15e})"
+                ));
+            }
+        } else if (t / t_prev - 1.0).abs() > ELASTIC_DRIFT_STOP {
+            return Err(format!(
+                "the energy changed at alpha = 1 (T from {t_prev:.15e} to {t:.15e})"
+            ));
+        }
+        if self.chunk_quick > COLLAPSE_MIN
+            && self.chunk_quick as f64 > COLLAPSE_FRACTION * self.chunk_collisions as f64
+        {
+            return Err(format!(
+                "inelastic collapse: {} of the last {} collisions were re-collisions of the same pair within {:.1e} d sqrt(m/T_sim); raise alpha or lower eta",
+                self.chunk_quick, self.chunk_collisions, self.quick_dt
+            ));
+        }
+        mem.t_prev = t.to_bits();
+        Ok(())
+    }
+    fn overlap_column(&mut self, _s: &Sums) -> f64 {
+        self.max_overlap() / self.d_min()
+    }
+    fn report(&self) -> serde_json::Map<String, serde_json::Value> {
+        let v = serde_json::json!({
+            "contact_law": "hard: instantaneous impulse J = -(1+alpha) mu g along n (g' = -alpha g)",
+            "cells_per_side": self.grid.nc,
+            "cell_side [d]": self.grid.side,
+            "health": {
+                "energy_check": format!("stop if T grows at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
+                "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick; stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the collisions of one advance are quick"),
+                "quick_recollisions": self.stats.quick_recollisions,
+            },
+            "engine_work": self.stats,
+        });
+        match v {
+            serde_json::Value::Object(m) => m,
+            _ => serde_json::Map::new(),
+        }
+    }
+    fn checkpoint(&mut self) -> Result<EngineCheckpoint> {
+        Ok(EngineCheckpoint::Event(Box::new(self.checkpoint_data())))
+    }
+}

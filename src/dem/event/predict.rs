@@ -1,0 +1,278 @@
+//! Prediction of the next contact of a pair in free flight, never missing one.
+//!
+//! The pair is given at a common time `τ = 0` with `a` at the origin and `b` at the
+//! minimum-image offset `r`; from there both fly freely ([`crate::dem::flight`]).
+//!
+//! - **Sphere–sphere:** the exact quadratic `|r + Δv τ| = R_a + R_b`; the root is the
+//!   smaller one, `τ = (r² − σ²)/(−b + √(b² − Δv²(r² − σ²)))` with `b = r·Δv < 0` (the
+//!   cancellation-free form).
+//! - **Rods (and rod–sphere):** the gap `f(τ) = dist(τ) − R_a − R_b` of the exact
+//!   segment–segment distance ([`crate::geometry::segment`]) can close no faster than
+//!   `V = |Δv| + L_a|ω_a| + L_b|ω_b|` (every point of a core segment moves at most
+//!   `|v| + L|ω|`), so the conservative-advancement step `τ += f(τ)/V` never passes a
+//!   contact. The search runs only while the bounding spheres (radius `R + L`) overlap
+//!   (the quadratic again) and up to the horizon. Once the gap is below [`POLISH_GAP`] and
+//!   closing, a safeguarded Newton iteration polishes the root to round-off: by the
+//!   envelope theorem `f'(τ) = v_n(τ)`, the normal velocity of the contact law at the
+//!   closest points; every iterate must stay in the contact region of the start
+//!   (side–side, cap–side, cap–cap: whether each closest point is at a segment end), an
+//!   iterate that overlaps is bracketed with the last non-overlapping one and the root
+//!   found by bisection on the non-overlapping side; if an iterate leaves the region,
+//!   recedes, or leaves the window, advancing resumes from the last certified time.
+//! - **Invalid states** are defined, not corrected: overlapping (`f ≤ 0`) and approaching
+//!   (`v_n < 0`) collides now (`τ = 0`); overlapping and receding is ignored until the
+//!   pair separates (the search restarts [`SEPARATION_STEP`] later); the caller excludes
+//!   the pair just processed at the same instant.
+
+use crate::dem::contact::{Body, ContactGeometry, dot, geometry, normal_kinematics};
+use crate::dem::flight::rotate;
+
+/// Gap (units of `d`) below which a pair counts as touching; the Newton polish reaches it.
+pub const CONTACT_GAP: f64 = 1e-13;
+/// Gap below which the Newton polish starts (units of `d`).
+pub const POLISH_GAP: f64 = 1e-3;
+/// Step taken past a touching-and-receding state (simulated time units).
+pub const SEPARATION_STEP: f64 = 1e-12;
+/// Conservative-advancement steps before a pair search gives up and asks to be re-checked
+/// at the last certified time (never reached in a dilute gas; a guard against hangs).
+pub const MAX_CA_STEPS: u32 = 20_000;
+
+/// The outcome of a pair search over `[0, horizon]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PairOutcome {
+    /// Contact at `τ` (gap ≤ [`CONTACT_GAP`], approaching).
+    Contact(f64),
+    /// No contact up to the horizon.
+    Clear,
+    /// No contact up to `τ` (< horizon): look again then.
+    ClearUntil(f64),
+}
+
+/// Counters of the predictor's work.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PredictStats {
+    /// Pair searches.
+    pub pairs: u64,
+    /// Conservative-advancement steps.
+    pub ca_steps: u64,
+    /// Newton iterations.
+    pub newton_steps: u64,
+    /// Newton polishes abandoned (advancing resumed).
+    pub newton_rejected: u64,
+}
+
+/// The interval `[τ_in, τ_out]` of `τ ≥ 0` in which `|r + v τ| ≤ reach`, if any.
+#[inline]
+pub fn within_reach(r: [f64; 3], v: [f64; 3], reach: f64) -> Option<(f64, f64)> {
+    let c = dot(r, r) - reach * reach;
+    let a = dot(v, v);
+    let b = dot(r, v);
+    if a == 0.0 {
+        return (c <= 0.0).then_some((0.0, f64::INFINITY));
+    }
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // roots (−b ∓ √disc)/a, the cancellation-free way
+    let q = -(b + b.signum() * sq);
+    let (t1, t2) = if q == 0.0 {
+        (0.0, 0.0)
+    } else {
+        let (x, y) = (q / a, c / q);
+        if x < y { (x, y) } else { (y, x) }
+    };
+    if t2 < 0.0 {
+        return None;
+    }
+    Some((t1.max(0.0), t2))
+}
+
+/// Sphere–sphere contact time: earliest `τ ≥ 0` with `|r + v τ| = σ` while approaching.
+/// `Some(0)` for an overlapping, approaching pair; `None` when receding or missing.
+#[inline]
+pub fn sphere_sphere(r: [f64; 3], v: [f64; 3], sigma: f64) -> Option<f64> {
+    let b = dot(r, v);
+    if b >= 0.0 {
+        return None;
+    }
+    let c = dot(r, r) - sigma * sigma;
+    if c <= 0.0 {
+        return Some(0.0);
+    }
+    let a = dot(v, v);
+    let disc = b * b - a * c;
+    if disc <= 0.0 {
+        return None;
+    }
+    Some(c / (-b + disc.sqrt()))
+}
+
+/// Body `b` flown freely for `τ` (no wrapping: the pair frame is not periodic).
+#[inline(always)]
+pub fn fly(b: &Body, tau: f64) -> Body {
+    let mut o = *b;
+    for c in 0..3 {
+        o.x[c] += b.v[c] * tau;
+    }
+    if b.rod {
+        o.u = rotate(b.u, b.w, tau);
+    }
+    o
+}
+
+/// Gap, normal velocity and contact region of the pair at `τ`.
+#[inline]
+pub fn gap_at(a: &Body, b: &Body, tau: f64, inv_inertia: f64) -> (f64, f64, u8, ContactGeometry) {
+    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    let g = geometry(&fa, &fb, f64::INFINITY);
+    let k = normal_kinematics(&fa, &fb, &g, inv_inertia);
+    let cap = |s: f64, l: f64| (l == 0.0 || s.abs() >= l) as u8;
+    let region = cap(g.s_a, a.half_len) | (cap(g.s_b, b.half_len) << 1);
+    (g.dist - a.radius - b.radius, k.vn, region, g)
+}
+
+/// Earliest contact of the pair in `[0, horizon]` by conservative advancement and a
+/// safeguarded Newton polish (module docs). `a.x` is the origin of the pair frame, `b.x`
+/// the minimum-image offset.
+pub fn rod_pair(
+    a: &Body,
+    b: &Body,
+    horizon: f64,
+    inv_inertia: f64,
+    st: &mut PredictStats,
+) -> PairOutcome {
+    st.pairs += 1;
+    let r = [b.x[0] - a.x[0], b.x[1] - a.x[1], b.x[2] - a.x[2]];
+    let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
+    let reach = a.radius + b.radius + a.half_len + b.half_len;
+    let Some((t_in, t_out)) = within_reach(r, dv, reach) else {
+        return PairOutcome::Clear;
+    };
+    if t_in > horizon {
+        return PairOutcome::Clear;
+    }
+    let t_end = t_out.min(horizon);
+    let speed =
+        dot(dv, dv).sqrt() + a.half_len * dot(a.w, a.w).sqrt() + b.half_len * dot(b.w, b.w).sqrt();
+    let mut t = t_in;
+    let mut steps = 0u32;
+    loop {
+        if t > t_end {
+            return PairOutcome::Clear;
+        }
+        let (f, vn, region, _) = gap_at(a, b, t, inv_inertia);
+        st.ca_steps += 1;
+        steps += 1;
+        if f <= CONTACT_GAP {
+            if vn < 0.0 {
+                return PairOutcome::Contact(t);
+            }
+            // touching or overlapping and receding: ignored until separated
+            let step = (f.max(0.0) / speed).max(SEPARATION_STEP);
+            t += step;
+            continue;
+        }
+        if f < POLISH_GAP
+            && vn < 0.0
+            && let Some(root) = polish(a, b, t, f, vn, region, t_end, speed, inv_inertia, st)
+        {
+            return PairOutcome::Contact(root);
+        }
+        if speed == 0.0 {
+            return PairOutcome::Clear;
+        }
+        let next = t + f / speed;
+        if next == t {
+            // the step is below the resolution of the clock: nothing can close the gap f
+            // in a time the clock cannot represent; step by one unit of the last place
+            t = f64::from_bits(t.to_bits() + 1);
+        } else {
+            t = next;
+        }
+        if steps >= MAX_CA_STEPS {
+            return if t >= t_end {
+                PairOutcome::Clear
+            } else {
+                PairOutcome::ClearUntil(t)
+            };
+        }
+    }
+}
+
+/// Newton polish from `t0` (gap `f0 > 0`, closing at `v_n = fp0 < 0`, contact-free up to
+/// `t0`): `τ ← τ − f/f'` with `f' = v_n`, in the contact region `region` only. Returns the
+/// contact time (the latest certified non-overlapping time within [`CONTACT_GAP`]), or
+/// `None` when the polish must be abandoned.
+#[allow(clippy::too_many_arguments)]
+fn polish(
+    a: &Body,
+    b: &Body,
+    t0: f64,
+    f0: f64,
+    fp0: f64,
+    region: u8,
+    t_end: f64,
+    speed: f64,
+    inv_inertia: f64,
+    st: &mut PredictStats,
+) -> Option<f64> {
+    let _ = speed;
+    let (mut t, mut f, mut fp) = (t0, f0, fp0);
+    for _ in 0..40 {
+        st.newton_steps += 1;
+        let tn = t - f / fp;
+        if !(tn > t) {
+            // no progress in the clock's resolution: touching
+            return (f <= CONTACT_GAP * 10.0).then_some(t);
+        }
+        if tn > t_end {
+            st.newton_rejected += 1;
+            return None;
+        }
+        let (fnew, fpn, reg, _) = gap_at(a, b, tn, inv_inertia);
+        if reg != region {
+            st.newton_rejected += 1;
+            return None;
+        }
+        if fnew < 0.0 {
+            // overshot into overlap: bracket [t, tn] and bisect, keeping the left end
+            // non-overlapping
+            let (mut lo, mut hi) = (t, tn);
+            let mut flo = f;
+            for _ in 0..200 {
+                if flo <= CONTACT_GAP {
+                    break;
+                }
+                let mid = 0.5 * (lo + hi);
+                if !(mid > lo && mid < hi) {
+                    break;
+                }
+                // secant guess safeguarded by the bracket
+                let (fm, _, _, _) = gap_at(a, b, mid, inv_inertia);
+                st.newton_steps += 1;
+                if fm < 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                    flo = fm;
+                }
+            }
+            let (_, vlo, _, _) = gap_at(a, b, lo, inv_inertia);
+            return (vlo < 0.0).then_some(lo);
+        }
+        if fnew <= CONTACT_GAP {
+            return (fpn < 0.0).then_some(tn);
+        }
+        if fpn >= 0.0 {
+            st.newton_rejected += 1;
+            return None;
+        }
+        t = tn;
+        f = fnew;
+        fp = fpn;
+    }
+    st.newton_rejected += 1;
+    None
+}
