@@ -22,6 +22,7 @@ fn scene(xi: f64, beta: f64, seed: u64) -> SceneSpec {
         seed,
         damping: Damping::ContactMass,
         until_temperature: 0.01,
+        engine: Default::default(),
     }
 }
 

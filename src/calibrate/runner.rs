@@ -9,6 +9,7 @@
 
 use super::fit::{chi_carnahan_starling, gamma_o, number_density};
 use super::timeseries::Timeseries;
+use crate::dem::scene::EngineChoice;
 use crate::dem::state::Damping;
 use crate::geometry::Rod;
 use crate::theory::{Method, cooling};
@@ -36,11 +37,16 @@ pub struct SceneSpec {
     pub damping: Damping,
     /// End of the run: `T/T(0)` (dimensionless).
     pub until_temperature: f64,
+    /// The DEM engine (`haff dem --engine`); soft by default.
+    #[serde(default)]
+    pub engine: EngineChoice,
 }
 
 impl SceneSpec {
     /// Directory name of the scene's run, unique over every field:
-    /// `xi3_beta0.5_alpha0.9_n4096_eta0.007_contact-mass_T0.01_seed1`.
+    /// `xi3_beta0.5_alpha0.9_n4096_eta0.007_contact-mass_T0.01_seed1` (soft engine; the
+    /// damping model names it) or `…_eta0.007_event_T0.01_seed1` (event engine, which has
+    /// no damping), so that event and soft runs never share a directory.
     pub fn dir_name(&self) -> String {
         format!(
             "xi{}_beta{}_alpha{}_n{}_eta{}_{}_T{}_seed{}",
@@ -49,7 +55,10 @@ impl SceneSpec {
             self.alpha,
             self.n,
             self.eta,
-            damping_name(self.damping),
+            match self.engine {
+                EngineChoice::Soft => damping_name(self.damping),
+                EngineChoice::Event => "event",
+            },
             self.until_temperature,
             self.seed
         )
@@ -116,12 +125,16 @@ impl ProcessRunner {
             scene.seed.to_string(),
             "--until-temperature".into(),
             scene.until_temperature.to_string(),
-            "--damping".into(),
-            damping_name(scene.damping).into(),
             "--out".into(),
             dir.display().to_string(),
             "--quiet".into(),
         ];
+        match scene.engine {
+            EngineChoice::Soft => {
+                a.extend(["--damping".into(), damping_name(scene.damping).into()]);
+            }
+            EngineChoice::Event => a.extend(["--engine".into(), "event".into()]),
+        }
         // The plateau and window detection need dense output; the DEM's default is 10 per
         // decade. An explicit `--outputs` among the extra arguments wins.
         if !self

@@ -47,6 +47,9 @@ pub struct Grid {
     pub damping: Damping,
     /// End temperature `T/T(0)`.
     pub until_temperature: f64,
+    /// The DEM engine of every run.
+    #[serde(default)]
+    pub engine: crate::dem::scene::EngineChoice,
 }
 
 impl Grid {
@@ -62,6 +65,7 @@ impl Grid {
             eta: 0.007,
             damping: Damping::ContactMass,
             until_temperature: 0.01,
+            engine: Default::default(),
         }
     }
 
@@ -77,6 +81,7 @@ impl Grid {
             eta: 0.007,
             damping: Damping::ContactMass,
             until_temperature: 0.05,
+            engine: Default::default(),
         }
     }
 
@@ -96,6 +101,7 @@ impl Grid {
                             seed,
                             damping: self.damping,
                             until_temperature: self.until_temperature,
+                            engine: self.engine,
                         });
                     }
                 }
@@ -116,14 +122,18 @@ impl Grid {
     /// One line for table headers.
     pub fn describe(&self) -> String {
         format!(
-            "grid: xi = {:?}; beta = {:?}; alpha = {:?}; seeds = 1..={}; N = {}; eta = {}; damping = {}; until T/T(0) = {}",
+            "grid: xi = {:?}; beta = {:?}; alpha = {:?}; seeds = 1..={}; N = {}; eta = {}; {}; until T/T(0) = {}",
             self.xi,
             self.beta,
             self.alpha,
             self.seeds,
             self.n,
             self.eta,
-            damping_name(self.damping),
+            match self.engine {
+                crate::dem::scene::EngineChoice::Soft =>
+                    format!("damping = {}", damping_name(self.damping)),
+                crate::dem::scene::EngineChoice::Event => "engine = event".to_string(),
+            },
             self.until_temperature
         )
     }

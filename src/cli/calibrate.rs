@@ -73,6 +73,9 @@ pub struct CalibrateArgs {
     /// Contact damping model of the DEM.
     #[arg(long, value_enum, default_value_t = DampingChoice::ContactMass)]
     pub damping: DampingChoice,
+    /// DEM engine of the runs: soft (default) or event (`haff dem --engine`).
+    #[arg(long, value_enum)]
+    pub engine: Option<crate::cli::dem::EngineArg>,
     /// Simulator.
     #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
     pub runner: RunnerChoice,
@@ -147,6 +150,12 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         DampingChoice::ContactMass => Damping::ContactMass,
         DampingChoice::ReducedMass => Damping::ReducedMass,
     };
+    if let Some(e) = a.engine {
+        g.engine = match e {
+            crate::cli::dem::EngineArg::Soft => crate::dem::scene::EngineChoice::Soft,
+            crate::cli::dem::EngineArg::Event => crate::dem::scene::EngineChoice::Event,
+        };
+    }
     sweep::check_grid(&g)?;
     Ok(g.normalized())
 }

@@ -66,12 +66,20 @@ use predict::{PairOutcome, PredictStats, rod_pair, sphere_sphere};
 use queue::Tree;
 use serde::{Deserialize, Serialize};
 
-/// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick.
-pub const QUICK_RECOLLISION: f64 = 1e-7;
+/// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick and
+/// is carried out elastically (Luding & McNamara's TC model, Granular Matter 1, 113
+/// (1998)): two rods in a near line contact can otherwise rock with ever shorter
+/// intervals into a finite-time collapse. The mean free time is `O(10)` in these units,
+/// so the rule touches a negligible fraction of collisions; their number is reported.
+pub const QUICK_RECOLLISION: f64 = 1e-5;
 /// Quick re-collisions within one advance before the collapse guard may stop the run.
-pub const COLLAPSE_MIN: u64 = 1000;
-/// Fraction of the collisions of one advance that quick re-collisions must exceed to stop.
-pub const COLLAPSE_FRACTION: f64 = 0.01;
+pub const COLLAPSE_MIN: u64 = 10_000;
+/// Fraction of the events of one advance that quick re-collisions must exceed to stop: the
+/// engine then does almost nothing else. (A sphere sliding along a rotating rod is pressed
+/// against it, like a bead on a turning wire, and bounces some 10⁴ times in quick,
+/// elastic re-collisions until it leaves the rod's end: an enduring contact, which the
+/// hard model resolves into bounces; that is not a runaway.)
+pub const COLLAPSE_FRACTION: f64 = 0.9;
 /// Events per advance: at least this many …
 pub const EVENTS_PER_ADVANCE_MIN: u64 = 100_000;
 /// … or this many per particle.
@@ -245,6 +253,7 @@ pub struct EventEngine {
     /// quick re-collisions and collisions of the last advance (collapse guard)
     chunk_quick: u64,
     chunk_collisions: u64,
+    chunk_events: u64,
 }
 
 fn bits3(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
@@ -384,6 +393,7 @@ impl EventEngine {
             stats,
             chunk_quick: 0,
             chunk_collisions: 0,
+            chunk_events: 0,
         }
     }
 
@@ -729,7 +739,9 @@ impl EventEngine {
                 self.sync(j, t);
                 let (mut bi, mut bj) = (self.body_at(i, t), self.body_at(j, t));
                 let g = geometry(&bi, &bj, self.p.box_len);
-                match collision_impulse(&mut bi, &mut bj, &g, self.inv_i, self.p.alpha) {
+                let quick = self.last[i].0 == j as u32 && t - self.last[i].1 < self.quick_dt;
+                let alpha = if quick { 1.0 } else { self.p.alpha };
+                match collision_impulse(&mut bi, &mut bj, &g, self.inv_i, alpha) {
                     Some(_) => {
                         self.v[i] = bi.v;
                         self.v[j] = bj.v;
@@ -744,7 +756,7 @@ impl EventEngine {
                         self.count[j] += 1;
                         self.stats.collisions += 1;
                         self.chunk_collisions += 1;
-                        if self.last[i].0 == j as u32 && t - self.last[i].1 < self.quick_dt {
+                        if quick {
                             self.stats.quick_recollisions += 1;
                             self.chunk_quick += 1;
                         }
@@ -753,6 +765,9 @@ impl EventEngine {
                     }
                     None => {
                         self.stats.null_collisions += 1;
+                        // not found again at this instant
+                        self.last[i] = (j as u32, t);
+                        self.last[j] = (i as u32, t);
                     }
                 }
                 self.predict(i);
@@ -897,7 +912,10 @@ impl Engine for EventEngine {
         let t_end = now0 + (target - clock.time) / clock.scale;
         self.chunk_quick = 0;
         self.chunk_collisions = 0;
+        self.quick_dt = self.quick_window();
+        let events0 = self.stats.events;
         let reached = self.run_until(t_end, budget);
+        self.chunk_events = self.stats.events - events0;
         Ok(Advanced {
             time: if reached {
                 target
@@ -953,11 +971,11 @@ impl Engine for EventEngine {
             ));
         }
         if self.chunk_quick > COLLAPSE_MIN
-            && self.chunk_quick as f64 > COLLAPSE_FRACTION * self.chunk_collisions as f64
+            && self.chunk_quick as f64 > COLLAPSE_FRACTION * self.chunk_events as f64
         {
             return Err(format!(
-                "inelastic collapse: {} of the last {} collisions were re-collisions of the same pair within {:.1e} d sqrt(m/T_sim); raise alpha or lower eta",
-                self.chunk_quick, self.chunk_collisions, self.quick_dt
+                "inelastic collapse: {} of the last {} events were re-collisions of the same pair within {:.1e} d sqrt(m/T_sim); raise alpha or lower eta",
+                self.chunk_quick, self.chunk_events, self.quick_dt
             ));
         }
         mem.t_prev = t.to_bits();
@@ -973,7 +991,7 @@ impl Engine for EventEngine {
             "cell_side [d]": self.grid.side,
             "health": {
                 "energy_check": format!("stop if T grows at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
-                "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick; stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the collisions of one advance are quick"),
+                "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick and elastic (TC model); stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the events of one advance are quick"),
                 "quick_recollisions": self.stats.quick_recollisions,
             },
             "engine_work": self.stats,

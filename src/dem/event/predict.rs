@@ -24,7 +24,7 @@
 //!   pair separates (the search restarts [`SEPARATION_STEP`] later); the caller excludes
 //!   the pair just processed at the same instant.
 
-use crate::dem::contact::{Body, ContactGeometry, dot, geometry, normal_kinematics};
+use crate::dem::contact::{Body, ContactGeometry, cross, dot, geometry, normal_kinematics};
 use crate::dem::flight::rotate;
 
 /// Gap (units of `d`) below which a pair counts as touching; the Newton polish reaches it.
@@ -133,6 +133,77 @@ pub fn gap_at(a: &Body, b: &Body, tau: f64, inv_inertia: f64) -> (f64, f64, u8, 
     (g.dist - a.radius - b.radius, k.vn, region, g)
 }
 
+/// A second, independent safe step from the infinite lines through the core segments
+/// (the segment distance is never below the line distance): `F(τ) ≥ 0` means the lines,
+/// hence the segments, are at least `R = R_a + R_b` apart. For two rods
+/// `F = (r·c)² − R²|c|²` with `c = u_a × u_b` (the line distance is `|r·c|/|c|`); for a rod
+/// `a` and a sphere `b`, `F = |r|² − (r·u_a)² − R²` (point–line distance). `F` is smooth
+/// (no change of contact region, no division by `|c|`), and within the bounding-sphere
+/// window (`|r| ≤ ρ`) `|F''| ≤ M` with, for rods (`W = |ω_a| + |ω_b|`, `|c'| ≤ W`,
+/// `|c''| ≤ W²`): `M = 2(|Δv| + ρW)² + 2ρ(2|Δv|W + ρW²) + 4R²W²`; for rod–sphere
+/// (`|u'| = |ω|`, `|u''| = |ω|²`): `M = 2|Δv|² + 2(|Δv| + ρ|ω|)² + 2ρ(2|Δv||ω| + ρ|ω|²)`.
+/// So with `F(τ) > 0` no contact happens before `τ + (F' + √(F'² + 2MF))/M`, the positive
+/// root of the lower bound `F + F's − Ms²/2`. This lets a pair that slides past in near
+/// contact (small normal velocity, large tangential one) advance in steps of order
+/// `√(2F/M)` instead of the conservative-advancement step `gap/V`.
+/// Returns that step, or 0 when the bound says nothing (`F ≤ 0`).
+#[inline]
+fn line_step(a: &Body, b: &Body, tau: f64, rho: f64) -> f64 {
+    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    let r = [fb.x[0] - fa.x[0], fb.x[1] - fa.x[1], fb.x[2] - fa.x[2]];
+    let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
+    let rr = a.radius + b.radius;
+    let dvn = dot(dv, dv).sqrt();
+    let (f, fp, m) = if a.rod && b.rod && a.half_len > 0.0 && b.half_len > 0.0 {
+        let c = cross(fa.u, fb.u);
+        let ua_d = cross(a.w, fa.u);
+        let ub_d = cross(b.w, fb.u);
+        let cp = [
+            cross(ua_d, fb.u)[0] + cross(fa.u, ub_d)[0],
+            cross(ua_d, fb.u)[1] + cross(fa.u, ub_d)[1],
+            cross(ua_d, fb.u)[2] + cross(fa.u, ub_d)[2],
+        ];
+        let g = dot(r, c);
+        let gp = dot(dv, c) + dot(r, cp);
+        let f = g * g - rr * rr * dot(c, c);
+        let fp = 2.0 * g * gp - 2.0 * rr * rr * dot(c, cp);
+        let w = dot(a.w, a.w).sqrt() + dot(b.w, b.w).sqrt();
+        let f1 = dvn + rho * w;
+        let f2 = 2.0 * dvn * w + rho * w * w;
+        let m = 2.0 * f1 * f1 + 2.0 * rho * f2 + 4.0 * rr * rr * w * w;
+        (f, fp, m)
+    } else {
+        // one rod and one point: orient so that `rod` is the rod
+        let (rod, sign) = if a.rod && a.half_len > 0.0 {
+            (&fa, 1.0)
+        } else if b.rod && b.half_len > 0.0 {
+            (&fb, -1.0)
+        } else {
+            return 0.0;
+        };
+        let r = [sign * r[0], sign * r[1], sign * r[2]];
+        let dv = [sign * dv[0], sign * dv[1], sign * dv[2]];
+        let u = rod.u;
+        let ud = cross(rod.w, u);
+        let ru = dot(r, u);
+        let f = dot(r, r) - ru * ru - rr * rr;
+        let fp = 2.0 * dot(r, dv) - 2.0 * ru * (dot(dv, u) + dot(r, ud));
+        let w = dot(rod.w, rod.w).sqrt();
+        let m = 2.0 * dvn * dvn
+            + 2.0 * (dvn + rho * w).powi(2)
+            + 2.0 * rho * (2.0 * dvn * w + rho * w * w);
+        (f, fp, m)
+    };
+    if !(f > 0.0) || !(m > 0.0) {
+        return if f > 0.0 && fp >= 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+    }
+    (fp + (fp * fp + 2.0 * m * f).sqrt()) / m
+}
+
 /// Earliest contact of the pair in `[0, horizon]` by conservative advancement and a
 /// safeguarded Newton polish (module docs). `a.x` is the origin of the pair frame, `b.x`
 /// the minimum-image offset.
@@ -170,7 +241,12 @@ pub fn rod_pair(
                 return PairOutcome::Contact(t);
             }
             // touching or overlapping and receding: ignored until separated
-            let step = (f.max(0.0) / speed).max(SEPARATION_STEP);
+            let step = (f.max(0.0) / speed)
+                .max(SEPARATION_STEP)
+                .max(line_step(a, b, t, reach));
+            if !step.is_finite() {
+                return PairOutcome::Clear;
+            }
             t += step;
             continue;
         }
@@ -180,10 +256,16 @@ pub fn rod_pair(
         {
             return PairOutcome::Contact(root);
         }
-        if speed == 0.0 {
+        let ca = if speed > 0.0 {
+            f / speed
+        } else {
+            f64::INFINITY
+        };
+        let step = ca.max(line_step(a, b, t, reach));
+        if !step.is_finite() {
             return PairOutcome::Clear;
         }
-        let next = t + f / speed;
+        let next = t + step;
         if next == t {
             // the step is below the resolution of the clock: nothing can close the gap f
             // in a time the clock cannot represent; step by one unit of the last place
