@@ -125,9 +125,6 @@ impl ProcessRunner {
             scene.seed.to_string(),
             "--until-temperature".into(),
             scene.until_temperature.to_string(),
-            "--out".into(),
-            dir.display().to_string(),
-            "--quiet".into(),
         ];
         match scene.engine {
             EngineChoice::Soft => {
@@ -135,6 +132,11 @@ impl ProcessRunner {
             }
             EngineChoice::Event => a.extend(["--engine".into(), "event".into()]),
         }
+        a.extend([
+            "--out".into(),
+            dir.display().to_string(),
+            "--quiet".into(),
+        ]);
         // The plateau and window detection need dense output; the DEM's default is 10 per
         // decade. An explicit `--outputs` among the extra arguments wins.
         if !self

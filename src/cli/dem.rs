@@ -16,7 +16,7 @@ use std::path::PathBuf;
 /// Arguments of `haff dem`. Every scene flag overrides the same key of `--scene`.
 #[derive(Debug, clap::Args)]
 pub struct DemArgs {
-    /// Scene file (TOML) with any of the scene keys (n, beta, xi, alpha, eta, seed, overlap_tol, steps_per_contact, until_time, until_tau, until_temperature, outputs_per_decade, first_output, output_interval, backend, damping, rescale, skin, snapshot_every).
+    /// Scene file (TOML) with any of the scene keys (n, beta, xi, alpha, eta, seed, overlap_tol, steps_per_contact, until_time, until_tau, until_temperature, outputs_per_decade, first_output, output_interval, backend, damping, rescale, skin, snapshot_every, engine).
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Number of particles N.
@@ -274,7 +274,7 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         Some(ck) => {
             let cpu = ck
                 .cpu
-                .ok_or_else(|| HaffError::Numerical("the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)".into()))?;
+                .ok_or_else(|| HaffError::Numerical(if ck.event.is_some() { "the checkpoint holds no soft-engine state (it was written by the event engine: resume with --engine event)".into() } else { "the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)".into() }))?;
             (
                 Box::new(CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?),
                 ck.driver,

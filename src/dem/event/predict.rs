@@ -33,6 +33,9 @@ pub const CONTACT_GAP: f64 = 1e-13;
 pub const POLISH_GAP: f64 = 1e-3;
 /// Step taken past a touching-and-receding state (simulated time units).
 pub const SEPARATION_STEP: f64 = 1e-12;
+/// Largest overlap a re-approach could build up while a touching, receding pair is
+/// skipped (units of `d`; the speed bound `V` times the skipped time).
+pub const MAX_SKIP_OVERLAP: f64 = 1e-11;
 /// Conservative-advancement steps before a pair search gives up and asks to be re-checked
 /// at the last certified time (never reached in a dilute gas; a guard against hangs).
 pub const MAX_CA_STEPS: u32 = 20_000;
@@ -53,7 +56,10 @@ pub enum PairOutcome {
 pub struct PredictStats {
     /// Pair searches.
     pub pairs: u64,
-    /// Conservative-advancement steps.
+    /// Largest overlap a re-approach could build up while a touching, receding pair is
+/// skipped (units of `d`; the speed bound `V` times the skipped time).
+pub const MAX_SKIP_OVERLAP: f64 = 1e-11;
+/// Conservative-advancement steps.
     pub ca_steps: u64,
     /// Newton iterations.
     pub newton_steps: u64,
@@ -229,6 +235,7 @@ pub fn rod_pair(
         dot(dv, dv).sqrt() + a.half_len * dot(a.w, a.w).sqrt() + b.half_len * dot(b.w, b.w).sqrt();
     let mut t = t_in;
     let mut steps = 0u32;
+    let mut sep = 0u32;
     loop {
         if t > t_end {
             return PairOutcome::Clear;
@@ -240,14 +247,29 @@ pub fn rod_pair(
             if vn < 0.0 {
                 return PairOutcome::Contact(t);
             }
-            // touching or overlapping and receding: ignored until separated
+            // touching or overlapping and receding: ignored until separated, in steps
+            // that double from SEPARATION_STEP but never let a re-approach at the bound
+            // speed V make more than MAX_SKIP_OVERLAP of overlap
+            sep += 1;
+            let grow = SEPARATION_STEP * f64::powi(2.0, sep.min(60) as i32);
+            let cap = if speed > 0.0 { MAX_SKIP_OVERLAP / speed } else { f64::INFINITY };
             let step = (f.max(0.0) / speed)
-                .max(SEPARATION_STEP)
+                .max(grow.min(cap))
                 .max(line_step(a, b, t, reach));
+            if std::env::var("HAFF_DEBUG_CA").is_ok() && sep == 200 {
+                eprintln!("sep stall: t={t:e} f={f:e} vn={vn:e} V={speed:e} region={region} a={a:?} b={b:?}");
+            }
             if !step.is_finite() {
                 return PairOutcome::Clear;
             }
             t += step;
+            if steps >= MAX_CA_STEPS {
+                return if t >= t_end {
+                    PairOutcome::Clear
+                } else {
+                    PairOutcome::ClearUntil(t)
+                };
+            }
             continue;
         }
         if f < POLISH_GAP

@@ -1,0 +1,245 @@
+//! The event engine on whole gases (issue 8): an elastic gas conserves energy over 10⁶
+//! collisions and never overlaps; hard spheres follow Haff's law with χ(η) and the Sonine
+//! correction, nothing fitted, and collide at Enskog's frequency; a resumed run is bitwise
+//! the uninterrupted one; the same seed gives the same numbers.
+
+use haff::dem::engine::Engine;
+use haff::dem::event::EventEngine;
+use haff::dem::init::initial_state;
+use haff::dem::run::{DriverState, RunSetup, load_checkpoint, run_engine};
+use haff::dem::scene::{EngineChoice, Scene};
+use haff::dem::state::State;
+use rand::{Rng, SeedableRng};
+
+fn engine(sc: &Scene) -> EventEngine {
+    let m = sc.model().unwrap();
+    let st = initial_state(sc, &m).unwrap();
+    EventEngine::new(&m.particles(), &st).unwrap()
+}
+
+fn energy(s: &haff::dem::state::Sums) -> f64 {
+    s.sphere_mv2 + s.rod_mv2 + s.rod_iw2
+}
+
+/// Largest overlap `R_i + R_j − dist` over all pairs, O(N²) (independent of the cells).
+fn brute_overlap(st: &State, sc: &Scene) -> f64 {
+    let m = sc.model().unwrap();
+    let body = |i: usize| {
+        if i >= st.n_spheres {
+            haff::dem::contact::Body {
+                x: st.pos[i],
+                v: st.vel[i],
+                u: st.axis[i - st.n_spheres],
+                w: st.omega[i - st.n_spheres],
+                half_len: m.rod_half_length,
+                radius: m.rod_radius,
+                rod: true,
+            }
+        } else {
+            haff::dem::contact::Body {
+                x: st.pos[i],
+                v: st.vel[i],
+                u: [0.0, 0.0, 1.0],
+                w: [0.0; 3],
+                half_len: 0.0,
+                radius: 0.5,
+                rod: false,
+            }
+        }
+    };
+    let mut worst = f64::NEG_INFINITY;
+    for i in 0..st.len() {
+        for j in i + 1..st.len() {
+            let g = haff::dem::contact::geometry(&body(i), &body(j), m.box_len);
+            worst = worst.max(g.overlap);
+        }
+    }
+    worst
+}
+
+#[test]
+fn elastic_gas_conserves_energy_and_never_overlaps() {
+    // a dense-ish elastic mixture: many collisions per crossing
+    let sc = Scene {
+        n: 1000,
+        beta: 0.5,
+        xi: 2.0,
+        alpha: 1.0,
+        eta: 0.1,
+        seed: 5,
+        until_temperature: Some(0.5),
+        engine: EngineChoice::Event,
+        ..Scene::default()
+    };
+    let mut e = engine(&sc);
+    let e0 = energy(&e.raw_sums());
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(9);
+    let mut t = 0.0;
+    let mut scans = 0;
+    while e.stats().collisions < 1_000_000 {
+        t += 5.0 * rng.random::<f64>();
+        e.run_until(t, u64::MAX);
+        if scans < 4 && rng.random::<f64>() < 0.2 {
+            let ov = brute_overlap(&e.current_state(), &sc);
+            // contacts are found to CONTACT_GAP = 1e-13 d; the brute-force scan allows
+            // 1e-9 d (round-off of the free flight over the run)
+            assert!(ov < 1e-9, "overlap {ov:e} d at t = {t}");
+            scans += 1;
+        }
+    }
+    let e1 = energy(&e.raw_sums());
+    let rel = (e1 / e0 - 1.0).abs();
+    eprintln!(
+        "elastic: {} collisions, relative energy change {rel:e}, stats {:?}",
+        e.stats().collisions,
+        e.stats()
+    );
+    // each collision changes E by round-off ~1e-16 relative; a random walk over 1e6
+    // collisions stays far below 1e-10
+    assert!(rel < 1e-10, "energy changed by {rel:e}");
+    assert!(scans >= 1);
+}
+
+fn run_to(sc: &Scene, out: Option<&std::path::Path>) -> Vec<Vec<Option<f64>>> {
+    let m = sc.model().unwrap();
+    let mut e = engine(sc);
+    let setup = RunSetup {
+        scene: sc,
+        model: &m,
+        out,
+        notes: vec![],
+    };
+    run_engine(
+        &mut e as &mut dyn Engine,
+        &setup,
+        DriverState::fresh(),
+        &mut |_| true,
+    )
+    .unwrap()
+    .driver
+    .rows_f64()
+}
+
+#[test]
+fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
+    let sc = Scene {
+        n: 600,
+        beta: 0.5,
+        xi: 3.0,
+        alpha: 0.9,
+        eta: 0.02,
+        seed: 3,
+        until_temperature: Some(0.3),
+        engine: EngineChoice::Event,
+        ..Scene::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full");
+    std::fs::create_dir_all(&full).unwrap();
+    let a = run_to(&sc, Some(&full));
+    let b = run_to(&sc, None);
+    assert_eq!(a, b, "same seed, different numbers");
+    // interrupt after a few progress reports, resume from the checkpoint
+    let part = dir.path().join("part");
+    std::fs::create_dir_all(&part).unwrap();
+    let m = sc.model().unwrap();
+    let setup = RunSetup {
+        scene: &sc,
+        model: &m,
+        out: Some(&part),
+        notes: vec![],
+    };
+    let mut e = engine(&sc);
+    let mut k = 0;
+    let r = run_engine(
+        &mut e as &mut dyn Engine,
+        &setup,
+        DriverState::fresh(),
+        &mut |_| {
+            k += 1;
+            k < 6
+        },
+    );
+    assert!(r.is_err(), "the run was not interrupted");
+    let ck = load_checkpoint(&part).unwrap();
+    let mut e2 = EventEngine::from_checkpoint(&m.particles(), ck.event.as_ref().unwrap()).unwrap();
+    let s = run_engine(&mut e2 as &mut dyn Engine, &setup, ck.driver, &mut |_| true).unwrap();
+    let rows: Vec<Vec<Option<u64>>> = s.driver.rows.clone();
+    let ca = load_checkpoint(&full).unwrap();
+    assert_eq!(
+        rows, ca.driver.rows,
+        "resumed run differs from the uninterrupted one"
+    );
+    assert_eq!(ca.event, load_checkpoint(&part).unwrap().event);
+}
+
+/// Hard spheres: `T(t) = T(0)/(1 + t/t₀)²` with `1/t₀ = (1−α²)/2 · n Γ̃ χ(η) (1 + 3a₂/16)`
+/// (THEORY.md §5; Γ̃ = 4π/(√π 3^{3/2}) d², Carnahan–Starling χ, and the Sonine
+/// coefficient `a₂ = 16(1−α)(1−2α²)/(81 − 17α + 30α²(1−α))` of van Noije & Ernst,
+/// Granular Matter 1, 57 (1998)); and Enskog's collision frequency per particle
+/// `ω = 4 χ n d² √(π k_B T/m)` with `k_B T = T/3` (haff's T is twice the kinetic energy
+/// per particle), so collisions accumulate as `dC/dt = N ω/2`.
+#[test]
+fn hard_spheres_follow_haff_and_enskog() {
+    use std::f64::consts::PI;
+    let (alpha, eta) = (0.9f64, 0.05f64);
+    let n = eta * 6.0 / PI;
+    let chi = (1.0 - eta / 2.0) / (1.0 - eta).powi(3);
+    let a2 = 16.0 * (1.0 - alpha) * (1.0 - 2.0 * alpha * alpha)
+        / (81.0 - 17.0 * alpha + 30.0 * alpha * alpha * (1.0 - alpha));
+    let gamma = 4.0 * PI / (PI.sqrt() * 3f64.powf(1.5));
+    let predicted = 0.5 * (1.0 - alpha * alpha) * n * gamma * chi * (1.0 + 3.0 * a2 / 16.0);
+    let seeds: Vec<u64> = (1..=8).collect();
+    let mut slopes = Vec::new();
+    let mut freq = Vec::new();
+    for &seed in &seeds {
+        let sc = Scene {
+            n: 4000,
+            beta: 0.0,
+            alpha,
+            eta,
+            seed,
+            until_temperature: Some(0.1),
+            output_interval: Some(2.0),
+            engine: EngineChoice::Event,
+            ..Scene::default()
+        };
+        let rows = run_to(&sc, None);
+        // skip the first few collisions per particle while a₂ builds up
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        let (t0, y0) = (rows[2][0].unwrap(), rows[2][2].unwrap().powf(-0.5));
+        let mut rate = (0.0, 0.0);
+        for w in rows.windows(2).skip(2) {
+            let (t, temp) = (w[1][0].unwrap(), w[1][2].unwrap());
+            sxy += (t - t0) * (temp.powf(-0.5) - y0);
+            sxx += (t - t0).powi(2);
+            // Enskog: dC/dt = N/2 · 4χ n √(π T/3), T averaged over the interval
+            let (ta, tb) = (w[0][2].unwrap(), w[1][2].unwrap());
+            let dt = t - w[0][0].unwrap();
+            let dc = w[1][8].unwrap() - w[0][8].unwrap();
+            let tm = ((ta.sqrt() + tb.sqrt()) / 2.0).powi(2);
+            rate.0 += dc;
+            rate.1 += dt * 4000.0 / 2.0 * 4.0 * chi * n * (PI * tm / 3.0).sqrt();
+        }
+        slopes.push(sxy / sxx);
+        freq.push(rate.0 / rate.1);
+    }
+    let ms = |x: &[f64]| {
+        let m = x.iter().sum::<f64>() / x.len() as f64;
+        let v = x.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64;
+        (m, (v / x.len() as f64).sqrt())
+    };
+    let (s, se) = ms(&slopes);
+    let (f, fe) = ms(&freq);
+    eprintln!(
+        "Haff 1/t0: predicted {predicted:.6e}, measured {s:.6e} ± {se:.1e} ({:+.3} %); Enskog ratio {f:.5} ± {fe:.1e}",
+        100.0 * (s / predicted - 1.0)
+    );
+    // the statistical error must be small enough for the tolerances to mean something
+    assert!(se / s < 0.005 / 3.0 && fe < 0.01 / 3.0, "errors too large");
+    assert!(
+        (s / predicted - 1.0).abs() < 0.005,
+        "Haff: {s} vs {predicted}"
+    );
+    assert!((f - 1.0).abs() < 0.01, "Enskog ratio {f}");
+}
