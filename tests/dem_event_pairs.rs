@@ -73,7 +73,8 @@ fn geometry_case(
     let ua = unit(rng);
     let ub = match class {
         3 => {
-            let e = perp(rng, ua, 1e-6 * rng.random::<f64>());
+            let mag = 1e-6 * rng.random::<f64>();
+            let e = perp(rng, ua, mag);
             let s = if rng.random::<bool>() { 1.0 } else { -1.0 };
             let v = [s * ua[0] + e[0], s * ua[1] + e[1], s * ua[2] + e[2]];
             let n = dot(v, v).sqrt();
@@ -117,8 +118,9 @@ fn geometry_case(
         -0.1 * rng.random::<f64>(),
     ];
     let wmag = |rng: &mut Xoshiro256PlusPlus| if class == 3 { 0.0 } else { rng.random::<f64>() };
-    let wa = perp(rng, ua, wmag(rng));
-    let wb = perp(rng, ub, wmag(rng));
+    let (ma, mb) = (wmag(rng), wmag(rng));
+    let wa = perp(rng, ua, ma);
+    let wb = perp(rng, ub, mb);
     (
         body(rod, ra, [0.0; 3], va, ua, wa),
         body(rod, rb, xb, vb, ub, wb),
@@ -155,7 +157,13 @@ fn check_kind(ra: bool, rb: bool, seed: u64) -> (usize, usize) {
     let horizon = 20.0;
     for case in 0..300 {
         let class = case % 5;
-        let (a, b) = geometry_case(&mut rng, &rod, ra, rb, class);
+        // a start without overlap (an overlapping start collides at once, by definition)
+        let (a, b) = loop {
+            let (a, b) = geometry_case(&mut rng, &rod, ra, rb, class);
+            if gap(&a, &b, 0.0, inv_i) > 0.0 {
+                break (a, b);
+            }
+        };
         let out = if !ra && !rb {
             let r = b.x;
             let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];

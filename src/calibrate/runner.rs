@@ -132,11 +132,7 @@ impl ProcessRunner {
             }
             EngineChoice::Event => a.extend(["--engine".into(), "event".into()]),
         }
-        a.extend([
-            "--out".into(),
-            dir.display().to_string(),
-            "--quiet".into(),
-        ]);
+        a.extend(["--out".into(), dir.display().to_string(), "--quiet".into()]);
         // The plateau and window detection need dense output; the DEM's default is 10 per
         // decade. An explicit `--outputs` among the extra arguments wins.
         if !self

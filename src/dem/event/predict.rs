@@ -56,10 +56,7 @@ pub enum PairOutcome {
 pub struct PredictStats {
     /// Pair searches.
     pub pairs: u64,
-    /// Largest overlap a re-approach could build up while a touching, receding pair is
-/// skipped (units of `d`; the speed bound `V` times the skipped time).
-pub const MAX_SKIP_OVERLAP: f64 = 1e-11;
-/// Conservative-advancement steps.
+    /// Conservative-advancement steps.
     pub ca_steps: u64,
     /// Newton iterations.
     pub newton_steps: u64,
@@ -252,12 +249,18 @@ pub fn rod_pair(
             // speed V make more than MAX_SKIP_OVERLAP of overlap
             sep += 1;
             let grow = SEPARATION_STEP * f64::powi(2.0, sep.min(60) as i32);
-            let cap = if speed > 0.0 { MAX_SKIP_OVERLAP / speed } else { f64::INFINITY };
+            let cap = if speed > 0.0 {
+                MAX_SKIP_OVERLAP / speed
+            } else {
+                f64::INFINITY
+            };
             let step = (f.max(0.0) / speed)
                 .max(grow.min(cap))
                 .max(line_step(a, b, t, reach));
             if std::env::var("HAFF_DEBUG_CA").is_ok() && sep == 200 {
-                eprintln!("sep stall: t={t:e} f={f:e} vn={vn:e} V={speed:e} region={region} a={a:?} b={b:?}");
+                eprintln!(
+                    "sep stall: t={t:e} f={f:e} vn={vn:e} V={speed:e} region={region} a={a:?} b={b:?}"
+                );
             }
             if !step.is_finite() {
                 return PairOutcome::Clear;
