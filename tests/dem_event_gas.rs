@@ -170,7 +170,16 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
         rows, ca.driver.rows,
         "resumed run differs from the uninterrupted one"
     );
-    assert_eq!(ca.event, load_checkpoint(&part).unwrap().event);
+    // the final engine states are bitwise equal; only the predictor's work counters may
+    // differ (how far a search runs depends on the order of the cell lists, which a
+    // restore rebuilds in index order; the results do not)
+    let (mut x, mut y) = (
+        ca.event.unwrap(),
+        load_checkpoint(&part).unwrap().event.unwrap(),
+    );
+    x.stats.predict = Default::default();
+    y.stats.predict = Default::default();
+    assert_eq!(x, y, "the final engine states differ");
 }
 
 /// Hard spheres: `T(t) = T(0)/(1 + t/t₀)²` with `1/t₀ = (1−α²)/2 · n Γ̃ χ(η) (1 + 3a₂/16)`

@@ -20,9 +20,12 @@
 //!   found by bisection on the non-overlapping side; if an iterate leaves the region,
 //!   recedes, or leaves the window, advancing resumes from the last certified time.
 //! - **Invalid states** are defined, not corrected: overlapping (`f ≤ 0`) and approaching
-//!   (`v_n < 0`) collides now (`τ = 0`); overlapping and receding is ignored until the
-//!   pair separates (the search restarts [`SEPARATION_STEP`] later); the caller excludes
-//!   the pair just processed at the same instant.
+//!   (`v_n < 0`) collides now (`τ = 0`); touching or overlapping and receding is ignored
+//!   until the pair separates (skipped in steps that double from [`SEPARATION_STEP`], capped
+//!   so that a re-approach at the bound speed could overlap by at most
+//!   [`MAX_SKIP_OVERLAP`]); the caller excludes the pair just processed at the same
+//!   instant. A search that runs [`MAX_CA_STEPS`] steps stops and asks to be re-checked
+//!   at its last certified time.
 
 use crate::dem::contact::{Body, ContactGeometry, cross, dot, geometry, normal_kinematics};
 use crate::dem::flight::rotate;
@@ -257,11 +260,6 @@ pub fn rod_pair(
             let step = (f.max(0.0) / speed)
                 .max(grow.min(cap))
                 .max(line_step(a, b, t, reach));
-            if std::env::var("HAFF_DEBUG_CA").is_ok() && sep == 200 {
-                eprintln!(
-                    "sep stall: t={t:e} f={f:e} vn={vn:e} V={speed:e} region={region} a={a:?} b={b:?}"
-                );
-            }
             if !step.is_finite() {
                 return PairOutcome::Clear;
             }
