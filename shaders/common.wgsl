@@ -28,7 +28,7 @@ struct Params {
     n_cells: u32,         // M^3
     damping: u32,         // 0 = contact-mass, 1 = reduced-mass
     reach: u32,           // neighbour cells visited per direction: 1, or 0 when M = 1
-    _pad0: u32,
+    count_begins: u32,    // 1: `forces` counts contacts that began since the last evaluation
     box_len: f32,         // B [d]
     pos_unit: f32,        // B/2^32: length of one fixed-point position unit [d]
     inv_pos_unit: f32,    // 2^32/B [1/d]
@@ -74,11 +74,16 @@ struct Params {
 // Cell of each particle.
 @group(0) @binding(11) var<storage, read_write> particle_cell: array<u32>;
 // Per `sums` workgroup: [S mv^2 spheres, S mv^2 rods, S I w^2, max overlap],
-// [Px, Py, Pz, bitcast<f32>(contact count)].
+// [Px, Py, Pz, bitcast<f32>(contact count)], [bitcast<f32>(contacts begun),
+// peak overlap, 0, 0] (three vec4 per workgroup).
 @group(0) @binding(12) var<storage, read_write> partials: array<vec4<f32>>;
 // Per block of WG_SCAN cells: its count total, then (after `cell_scan_blocks`) the
 // exclusive prefix of the totals; entry n_blocks holds N.
 @group(0) @binding(13) var<storage, read_write> block_sums: array<u32>;
+// Health counters per particle i since the last `sums` (which harvests and zeroes them):
+// [contacts with partners j > i that began, bitcast<u32>(largest overlap at any force
+// evaluation)]. Overlaps are >= 0, so their f32 bit patterns order like the values.
+@group(0) @binding(14) var<storage, read_write> health: array<vec2<u32>>;
 
 // One particle as the contact law sees it. Spheres have u = w = 0, half_len = 0.
 struct Body {
@@ -135,4 +140,25 @@ fn half_kick(i: u32) {
             omega[k] = vec4<f32>(w, 0.0);
         }
     }
+}
+
+// Rodrigues with w = omega dt, th = |w|: u' = u + (sin th/th) (w x u)
+// + ((1 - cos th)/th^2) (w x (w x u)). For th^2 < 1/16 both coefficients come from their
+// Taylor series to th^6 (truncation < 1e-9, below f32 round-off), which avoids the
+// loosely specified precision of GPU sin/cos at the small angles of every step.
+fn rotate_axis(u: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+    let th2 = dot(w, w);
+    var sa = 0.0;
+    var cb = 0.0;
+    if (th2 < 0.0625) {
+        sa = 1.0 - th2 * 0.16666667 * (1.0 - th2 * 0.05 * (1.0 - th2 * 0.023809524));
+        cb = 0.5 * (1.0 - th2 * 0.083333333 * (1.0 - th2 * 0.033333333 * (1.0 - th2 * 0.017857143)));
+    } else {
+        let th = sqrt(th2);
+        sa = sin(th) / th;
+        cb = (1.0 - cos(th)) / th2;
+    }
+    let wxu = cross(w, u);
+    let r = u + sa * wxu + cb * cross(w, wxu);
+    return r * inverseSqrt(dot(r, r));
 }

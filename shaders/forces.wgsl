@@ -3,6 +3,9 @@
 // M = 1). Each pair is evaluated by both partners with the same function on the same
 // arguments in the same order (lower index first), so the two partners get bitwise
 // opposite forces: no float atomics, momentum conserved to the round-off of the kicks.
+// Each particle also adds to its health counters (binding 14): the contacts with partners
+// j > i that began at this evaluation (in contact now, not one step earlier, judged by
+// `previous_body`) and its largest overlap, harvested by `sums`.
 // Twin: `twin::forces`.
 
 // Minimum-image separation b - a of two fixed-point centres: the wrapping u32 difference
@@ -69,8 +72,55 @@ struct PairForce {
     overlap: f32,
 }
 
+// Separation D = p_b - p_a of the closest points of the two cores and their axial
+// parameters (s_a, s_b); spheres have s = 0.
+struct PairGeometry {
+    d: vec3<f32>,
+    sa: f32,
+    sb: f32,
+}
+
+fn pair_geometry(a: Body, b: Body) -> PairGeometry {
+    var g: PairGeometry;
+    let d0 = min_image(b.q, a.q);
+    g.sa = 0.0;
+    g.sb = 0.0;
+    if (HAS_RODS) {
+        let st = closest_params(d0, a.u, a.half_len, b.u, b.half_len);
+        g.sa = st.x;
+        g.sb = st.y;
+    }
+    g.d = d0 + g.sb * b.u - g.sa * a.u;
+    return g;
+}
+
+// In contact iff |D|^2 < (R_a + R_b)^2. Cores that touch exactly (|D| = 0) are in
+// contact with the normal +z and overlap R_a + R_b, as on the CPU (`contact::geometry`).
+fn touching(a: Body, b: Body) -> bool {
+    let g = pair_geometry(a, b);
+    let reach = a.radius + b.radius;
+    return dot(g.d, g.d) < reach * reach;
+}
+
+// Particle `i` as it was at the previous force evaluation, one step earlier: the centre
+// moved back by the very fixed-point step `kick_drift` took (the same velocity, the same
+// rounding, so exactly the previous centre), a rod's axis rotated back by -omega dt (the
+// omega `kick_drift` rotated with; f32 round-off ~1e-7 of the axis). Sphere pairs
+// therefore see exactly the geometry of the previous evaluation.
+fn previous_body(i: u32, b: Body) -> Body {
+    var o = b;
+    let step = vec3<i32>(round(b.v * params.drift_units));
+    o.q = b.q - bitcast<vec3<u32>>(step);
+    if (HAS_RODS) {
+        if (i >= params.n_spheres) {
+            o.u = rotate_axis(b.u, -params.dt * b.w);
+        }
+    }
+    return o;
+}
+
 // Linear spring–dashpot of the contract: D = p_b - p_a, delta = R_a + R_b - |D|,
-// n = D/|D|, arm = s (u x n), v_n = (v_b - v_a).n + w_b.arm_b - w_a.arm_a,
+// n = D/|D| (+z when |D| = 0), arm = s (u x n), v_n = (v_b - v_a).n + w_b.arm_b - w_a.arm_a,
 // 1/mu = 2 + (|arm_a|^2 + |arm_b|^2)/I (contact-mass) or mu = 1/2 (reduced-mass),
 // gamma = sqrt(k mu damping_factor), f = k delta - gamma v_n. Units: m = d = T0 = 1.
 fn pair_force(a: Body, b: Body) -> PairForce {
@@ -80,28 +130,24 @@ fn pair_force(a: Body, b: Body) -> PairForce {
     out.arm_a = vec3<f32>(0.0);
     out.arm_b = vec3<f32>(0.0);
     out.overlap = 0.0;
-    let d0 = min_image(b.q, a.q);
-    var sa = 0.0;
-    var sb = 0.0;
-    if (HAS_RODS) {
-        let st = closest_params(d0, a.u, a.half_len, b.u, b.half_len);
-        sa = st.x;
-        sb = st.y;
-    }
-    let d = d0 + sb * b.u - sa * a.u;
+    let g = pair_geometry(a, b);
+    let d = g.d;
     let dist2 = dot(d, d);
     let reach = a.radius + b.radius;
-    if (dist2 >= reach * reach || dist2 == 0.0) {
+    if (dist2 >= reach * reach) {
         return out;
     }
     let dist = sqrt(dist2);
-    let n = d / dist;
+    var n = vec3<f32>(0.0, 0.0, 1.0);
+    if (dist2 > 0.0) {
+        n = d / dist;
+    }
     let overlap = reach - dist;
     var arm_a = vec3<f32>(0.0);
     var arm_b = vec3<f32>(0.0);
     if (HAS_RODS) {
-        arm_a = sa * cross(a.u, n);
-        arm_b = sb * cross(b.u, n);
+        arm_a = g.sa * cross(a.u, n);
+        arm_b = g.sb * cross(b.u, n);
     }
     let vn = dot(b.v - a.v, n) + dot(b.w, arm_b) - dot(a.w, arm_a);
     var mu = 0.5;
@@ -135,6 +181,7 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     var t_sum = vec3<f32>(0.0);
     var max_overlap = 0.0;
     var count = 0u;
+    var begun = 0u;
     for (var dz = -r; dz <= r; dz += 1) {
         let z = u32((cz + dz + mi) % mi);
         for (var dy = -r; dy <= r; dy += 1) {
@@ -163,6 +210,11 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
                         f_sum -= pf.f * pf.n;
                         t_sum -= pf.f * pf.arm_a;
                         count += 1u;
+                        if (params.count_begins != 0u) {
+                            if (!touching(previous_body(i, me), previous_body(j, other))) {
+                                begun += 1u;
+                            }
+                        }
                     } else {
                         f_sum += pf.f * pf.n;
                         t_sum += pf.f * pf.arm_b;
@@ -174,6 +226,8 @@ fn forces(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     force[i] = vec4<f32>(f_sum, max_overlap);
     contact_count[i] = count;
+    let h = health[i];
+    health[i] = vec2<u32>(h.x + begun, max(h.y, bitcast<u32>(max_overlap)));
     if (HAS_RODS) {
         if (i >= params.n_spheres) {
             torque[i - params.n_spheres] = vec4<f32>(t_sum, 0.0);

@@ -39,6 +39,24 @@ fn cpu_and_gpu_backends_agree_within_the_f32_budget() {
         cpu.step(n_steps).unwrap();
         gpu.step(n_steps).unwrap();
         let (c, g) = (cpu.sums().unwrap(), gpu.sums().unwrap());
+        let (cc, gc) = (cpu.collisions().unwrap(), gpu.collisions().unwrap());
+        let (cp, gp) = (
+            cpu.take_peak_overlap().unwrap(),
+            gpu.take_peak_overlap().unwrap(),
+        );
+        println!("beta {beta}: collisions cpu {cc} gpu {gc}, peak overlap cpu {cp} gpu {gp}");
+        // Both backends count contacts that begin and track the largest overlap at every
+        // step. The trajectories agree to the f32 budget, so the counts can differ only
+        // through a contact that grazes within that position error (≲ 10⁻⁶ d) on one
+        // backend and misses on the other; none does in these seeded scenes. The peaks
+        // differ by the f32 round-off of an overlap, ≤ 32 ε₃₂ times the contact distance.
+        assert!(cc > 5, "β {beta}: too few collisions ({cc}) to compare");
+        assert_eq!(cc, gc, "β {beta}: collisions cpu {cc} gpu {gc}");
+        let c_max = haff::dem::gpu::max_contact_distance(&m, st.n_spheres, st.n_rods());
+        assert!(
+            (cp - gp).abs() <= 32.0 * gpu_support::EPS32 * c_max,
+            "β {beta}: peak overlap cpu {cp} gpu {gp}"
+        );
         // the budget's contact-steps and largest speed come from the f64 reference run
         let mut r = RefSim::new(m, st.clone());
         r.step(n_steps as usize);

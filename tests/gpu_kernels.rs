@@ -257,10 +257,14 @@ fn force_bounds(p: &Params, h: &Buffers) -> (Vec<f64>, Vec<f64>) {
 fn forces_parity(beta: f64, seed: u64) {
     let (m, st) = contact_scene(500, beta, seed);
     let mut g = gpu(&m, &st);
-    let p = g.params();
-    // GpuSystem::new already built the cell list and evaluated the forces on the GPU.
+    // GpuSystem::new already built the cell list and evaluated the forces on the GPU, with
+    // no drift before it, so without counting begun contacts.
+    let mut p = g.params();
+    assert_eq!(p.count_begins, 1, "counting is on for every step");
+    p.count_begins = 0;
     let d = g.buffers();
     let mut h = d.clone();
+    h.health.iter_mut().for_each(|x| *x = [0, 0]);
     twin::forces_on(&p, &mut h);
     let (bf, bt) = force_bounds(&p, &h);
     let ns = p.n_spheres as usize;
@@ -287,6 +291,15 @@ fn forces_parity(beta: f64, seed: u64) {
         // Largest overlap: an f32 distance differing by the overlap bound.
         let de = (d.force[i][3] - h.force[i][3]).abs() as f64;
         assert!(de <= C * 8.0, "max overlap of {i} differs by {de:e}");
+        // The health buffer's running peak is that overlap (the first evaluation), and
+        // no contact counts as begun.
+        assert_eq!(d.health[i][1], d.force[i][3].to_bits(), "peak of {i}");
+        assert_eq!(h.health[i][1], h.force[i][3].to_bits(), "twin peak of {i}");
+        assert_eq!(
+            (d.health[i][0], h.health[i][0]),
+            (0, 0),
+            "begun at construction"
+        );
     }
     assert!(
         in_contact > p.n as usize / 10,
@@ -455,9 +468,15 @@ fn sums_kernel_matches_twin_and_f64() {
     let (m, st) = contact_scene(700, 0.5, 41);
     let mut g = gpu(&m, &st);
     let p = g.params();
+    // Before `sums`: the health buffer holds the peaks of the first force evaluation.
+    let d0 = g.buffers();
     let s = g.sums();
     let d = g.buffers();
-    let mut h = d.clone();
+    assert!(
+        d.health.iter().all(|h| *h == [0, 0]),
+        "sums must zero the health counters it harvests"
+    );
+    let mut h = d0.clone();
     twin::sums(
         &p,
         &h.vel,
@@ -465,9 +484,18 @@ fn sums_kernel_matches_twin_and_f64() {
         &h.omega,
         &h.contact_count,
         &mut h.partials,
+        &mut h.health,
     );
-    let t = sums_from_partials(&h.partials);
+    let (t, th) = sums_from_partials(&h.partials);
+    let (_, gh) = sums_from_partials(&d.partials);
+    assert_eq!(gh, th, "harvested health counters: GPU vs twin");
+    assert!(h.health.iter().all(|h| *h == [0, 0]), "twin zeroes too");
     let fl = FlatState64::of(&d, &p);
+    assert_eq!(
+        gh.peak_overlap, fl.max_overlap,
+        "peak of the first evaluation"
+    );
+    assert_eq!(gh.begun, 0, "no contact begins at construction");
     let tol = |x: f64| 12.0 * EPS32 * x;
     for (name, a, b, scale) in [
         ("Σ v² spheres", s.sphere_mv2, t.sphere_mv2, fl.sphere_mv2),
@@ -572,8 +600,17 @@ fn whole_steps_match_twin() {
     let d = g.buffers();
     let sums = |b: &Buffers| {
         let mut part = b.partials.clone();
-        twin::sums(&p, &b.vel, &b.force, &b.omega, &b.contact_count, &mut part);
-        sums_from_partials(&part)
+        let mut health = b.health.clone();
+        twin::sums(
+            &p,
+            &b.vel,
+            &b.force,
+            &b.omega,
+            &b.contact_count,
+            &mut part,
+            &mut health,
+        );
+        sums_from_partials(&part).0
     };
     let (sg, sh) = (sums(&d), sums(&h));
     assert!(contact_steps > 10_000, "too few contacts ({contact_steps})");
@@ -646,4 +683,205 @@ fn cell_list_kernels_match_twins_many_blocks() {
     assert!(blocks > 256, "only {blocks} scan blocks");
     drop(g);
     cell_parity(&m, &st);
+}
+
+/// Pairs `(i, j)`, `i < j`, in contact by the kernels' own test (`twin::touching`), with
+/// a centre-distance prefilter at the largest contact distance.
+fn touching_pairs(p: &Params, h: &Buffers) -> std::collections::BTreeSet<(u32, u32)> {
+    let body = |i: u32| twin::load_body(p, i, &h.pos, &h.vel, &h.axis, &h.omega);
+    let c_max = 2.0 * (p.rod_radius + p.rod_half_length).max(p.sphere_radius);
+    let mut out = std::collections::BTreeSet::new();
+    for i in 0..p.n {
+        let a = body(i);
+        for j in i + 1..p.n {
+            let d0 = twin::min_image(p, h.pos[j as usize][..3].try_into().unwrap(), a.q);
+            if d0.iter().map(|x| x * x).sum::<f32>() >= c_max * c_max * 1.0001 {
+                continue;
+            }
+            if twin::touching(p, &a, &body(j)) {
+                out.insert((i, j));
+            }
+        }
+    }
+    out
+}
+
+/// Begun contacts and peak overlap of a run of `n_steps` single steps by `advance`,
+/// counted independently: pairs in contact (`twin::touching`) after a step and not
+/// before it, taken from the actual earlier state (not from `previous_body`'s
+/// reconstruction); `slack` counts the events in which a rod pair's earlier overlap lay
+/// within 10⁻⁵ d of zero (see the test below). Returns (begun, slack, largest per-step
+/// overlap `force.w`).
+fn count_by_contact_sets(
+    p: &Params,
+    n_steps: usize,
+    mut buffers: impl FnMut() -> Buffers,
+    mut advance: impl FnMut(),
+) -> (u64, u64, f32) {
+    let mut before = buffers();
+    let mut prev = touching_pairs(p, &before);
+    let (mut begun, mut slack, mut peak) = (0u64, 0u64, 0.0f32);
+    for _ in 0..n_steps {
+        advance();
+        let h = buffers();
+        let now = touching_pairs(p, &h);
+        let body = |b: &Buffers, i: u32| twin::load_body(p, i, &b.pos, &b.vel, &b.axis, &b.omega);
+        for &(i, j) in now.difference(&prev) {
+            begun += 1;
+            if j >= p.n_spheres
+                && pair_overlap(p, &body(&before, i), &body(&before, j)).abs() <= 1e-5
+            {
+                slack += 1;
+            }
+        }
+        prev = now;
+        peak = h.force.iter().map(|f| f[3]).fold(peak, f32::max);
+        before = h;
+    }
+    (begun, slack, peak)
+}
+
+/// Contacts that begin and the running peak overlap (the health counters of `forces`,
+/// harvested by `sums`), on the twin and on the GPU, each against the independent count
+/// of [`count_by_contact_sets`] over 200 steps of a dense mixture. Sphere pairs see the
+/// earlier geometry exactly; a rod's back-rotated axis carries f32 round-off (≲ 10 ε of
+/// the axis), which can flip only a pair whose earlier overlap lay within 10⁻⁵ d of zero,
+/// so the counts may differ by the number of such events (`slack`). The peak is the
+/// largest overlap of any step, bitwise (a maximum has no round-off). `collisions()` and
+/// `take_peak_overlap()` report the harvest.
+#[test]
+fn begun_contacts_and_peak_overlap_match_twin_and_an_independent_count() {
+    let n_steps = 200;
+    let (m, st) = contact_scene(500, 0.5, 93);
+    let mut g = gpu(&m, &st);
+    let p = g.params();
+    let h0 = {
+        let mut h = g.buffers();
+        h.health.iter_mut().for_each(|x| *x = [0, 0]);
+        h
+    };
+    let h = std::cell::RefCell::new(h0);
+    let (independent, slack, peak) = count_by_contact_sets(
+        &p,
+        n_steps,
+        || h.borrow().clone(),
+        || twin::step(&p, &mut h.borrow_mut()),
+    );
+    let h = h.into_inner();
+    let twin_begun: u64 = h.health.iter().map(|x| x[0] as u64).sum();
+    let twin_peak = h
+        .health
+        .iter()
+        .map(|x| f32::from_bits(x[1]))
+        .fold(0.0, f32::max);
+    println!("twin: {twin_begun} begun, contact sets {independent}, slack {slack}, peak {peak}");
+    assert!(independent > 30, "too few contacts began ({independent})");
+    assert!(
+        twin_begun.abs_diff(independent) <= slack,
+        "twin counted {twin_begun} begun contacts, the contact sets {independent} (slack {slack})"
+    );
+    assert_eq!(
+        twin_peak, peak,
+        "twin peak overlap vs the largest per-step overlap"
+    );
+    assert!(peak > 0.004, "the planted contacts overlap 0.004 d or more");
+
+    // The GPU, one step at a time so that every step's state can be read back. `buffers()`
+    // does not harvest; `sums` alone zeroes the counters.
+    let g = std::cell::RefCell::new(g);
+    let (independent, slack, peak) = count_by_contact_sets(
+        &p,
+        n_steps,
+        || g.borrow_mut().buffers(),
+        || g.borrow_mut().step(1),
+    );
+    let mut g = g.into_inner();
+    let d = g.buffers();
+    let gpu_begun: u64 = d.health.iter().map(|x| x[0] as u64).sum();
+    let gpu_peak = d
+        .health
+        .iter()
+        .map(|x| f32::from_bits(x[1]))
+        .fold(0.0, f32::max);
+    println!("GPU: {gpu_begun} begun, contact sets {independent}, slack {slack}, peak {peak}");
+    assert!(
+        gpu_begun.abs_diff(independent) <= slack,
+        "GPU counted {gpu_begun} begun contacts, its contact sets {independent} (slack {slack})"
+    );
+    // The first evaluation (at construction) is part of the GPU's running peak.
+    let first = h_first_peak(&st, &m);
+    assert_eq!(
+        gpu_peak,
+        peak.max(first),
+        "GPU peak vs its largest per-step overlap"
+    );
+    let s = g.sums();
+    assert_eq!(g.collisions(), gpu_begun, "collisions() after the harvest");
+    assert_eq!(g.take_peak_overlap(), (gpu_peak as f64).max(s.max_overlap));
+    assert_eq!(
+        g.take_peak_overlap(),
+        s.max_overlap,
+        "take_peak_overlap starts again from the current overlap"
+    );
+}
+
+/// Largest overlap of the first force evaluation of a fresh GPU system.
+fn h_first_peak(st: &State, m: &Model) -> f32 {
+    let mut g = gpu(m, st);
+    g.buffers().force.iter().map(|f| f[3]).fold(0.0, f32::max)
+}
+
+/// Cores that touch exactly (distance 0): two spheres at one centre and two rods crossing
+/// at their centres. CPU and GPU both count the contact, with the normal `+z` and the
+/// overlap `R_a + R_b`: the same force on both backends (up to f32 round-off of `k δ`).
+#[test]
+fn exact_touch_is_a_contact_along_z_on_cpu_and_gpu() {
+    let b = 20.0;
+    let m = model(3.0, 0.85, b, Damping::ContactMass);
+    let st = State {
+        n_spheres: 2,
+        pos: vec![
+            [5.0, 5.0, 5.0],
+            [5.0, 5.0, 5.0],
+            [12.0, 12.0, 12.0],
+            [12.0, 12.0, 12.0],
+        ],
+        vel: vec![[0.1, 0.0, 0.0], [0.0, -0.2, 0.3], [0.0; 3], [0.0, 0.0, 0.5]],
+        axis: vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        omega: vec![[0.0; 3], [0.0; 3]],
+    };
+    let mut g = gpu(&m, &st);
+    let d = g.buffers();
+    let cpu = haff::dem::cpu::CpuSystem::new(&m, &st, 0.3).unwrap();
+    let ck = cpu.checkpoint();
+    assert_eq!(ck.last_contacts, 2, "CPU: both pairs are contacts");
+    assert_eq!(
+        d.contact_count.iter().sum::<u32>(),
+        2,
+        "GPU: both pairs are contacts"
+    );
+    for i in 0..4 {
+        let fc = ck.force[i].map(f64::from_bits);
+        let fg = f64v(d.force[i]);
+        assert!(
+            fc[0] == 0.0 && fc[1] == 0.0,
+            "CPU force {i} along z: {fc:?}"
+        );
+        assert!(
+            fg[0] == 0.0 && fg[1] == 0.0,
+            "GPU force {i} along z: {fg:?}"
+        );
+        // particle b (odd index) is pushed along +z by f = k (R_a + R_b) − γ v_n > 0
+        assert!(if i % 2 == 1 { fc[2] > 0.0 } else { fc[2] < 0.0 }, "{fc:?}");
+        assert!(
+            (fg[2] - fc[2]).abs() <= C * fc[2].abs(),
+            "force {i}: GPU {} vs CPU {}",
+            fg[2],
+            fc[2]
+        );
+    }
+    let reach = [2.0 * m.sphere_radius, 2.0 * m.rod_radius];
+    assert_eq!(f64::from_bits(ck.last_max_overlap), reach[0].max(reach[1]));
+    assert!(((d.force[1][3] as f64) - reach[0]).abs() <= C);
+    assert!(((d.force[3][3] as f64) - reach[1]).abs() <= C);
 }

@@ -28,6 +28,21 @@ pub trait Backend {
     fn take_peak_overlap(&mut self) -> Option<f64> {
         None
     }
+    /// Relative round-off of the temperature this backend reports: the energy check allows
+    /// `T` to grow by this fraction between two checks on top of the stored elastic
+    /// energy. The default is the f64 bound of [`f64_sum_round_off`] for 10⁶ particles.
+    fn energy_round_off(&self) -> f64 {
+        f64_sum_round_off(1 << 20)
+    }
+    /// Bound on the error of the work done in one contact, from the round-off of the
+    /// overlap (units of `d`): one contact integrates `f = k δ` along a normal path of
+    /// length `2 δ_peak`, so an error `e_δ` in every overlap changes the pair's energy by
+    /// at most `2 k e_δ δ_peak`. The driver allows each contact that began between two
+    /// checks this much energy gain (with `δ_peak` the overlap stop). Default: f64
+    /// distances, `e_δ = 8 ε/2 · c_max` with `c_max = 4 d`, negligible.
+    fn overlap_round_off(&self) -> f64 {
+        8.0 * f64::EPSILON / 2.0 * 4.0
+    }
     /// Counters of the work done, for run.json.
     fn work_report(&self) -> Option<serde_json::Value> {
         None
@@ -36,6 +51,24 @@ pub trait Backend {
     fn exact_checkpoint(&self) -> Option<crate::dem::cpu::CpuCheckpoint> {
         None
     }
+}
+
+/// Relative round-off bound of the CPU temperature: `Σ m v²` is formed as sequential sums
+/// over chunks of 1024 particles, then a sequential sum of the chunks, all in f64, so each
+/// of the two temperatures compared has relative error ≤ (3 + 1024 + N/1024 + 1) ε/2 (the
+/// 3 for the dot product `v·v`); their difference at most twice that.
+pub fn f64_sum_round_off(n: usize) -> f64 {
+    2.0 * (4.0 + 1024.0 + (n / 1024) as f64) * f64::EPSILON / 2.0
+}
+
+/// Relative round-off bound of the GPU temperature: `v·v` in f32 (3 roundings), a binary
+/// tree over `WG_SUMS = 256` particles in f32 (8 levels, ≤ 8 roundings on every term),
+/// then f64 on the host (negligible): ≤ 11 u per temperature with `u = 2⁻²⁴`, ≤ 22 u
+/// for the difference of two; a rescale in between multiplies by the f32-rounded factor
+/// `c` (≤ 2 u in `c²`) and rounds each product (≤ 2 u): 26 u = 1.5·10⁻⁶ in all.
+pub fn f32_sum_round_off() -> f64 {
+    let levels = crate::dem::gpu::WG_SUMS.ilog2() as f64;
+    (2.0 * (3.0 + levels) + 4.0) * (f32::EPSILON as f64 / 2.0)
 }
 
 impl Backend for CpuSystem {
@@ -71,6 +104,9 @@ impl Backend for CpuSystem {
     fn work_report(&self) -> Option<serde_json::Value> {
         serde_json::to_value(self.stats()).ok()
     }
+    fn energy_round_off(&self) -> f64 {
+        f64_sum_round_off(self.state_len())
+    }
 }
 
 /// The GPU system behind the same seam. Its checkpoints store the particle state (f64 on
@@ -101,5 +137,23 @@ impl Backend for crate::dem::gpu::GpuSystem {
     }
     fn state(&mut self) -> Result<State> {
         Ok(self.download())
+    }
+    fn collisions(&self) -> Option<u64> {
+        Some(crate::dem::gpu::GpuSystem::collisions(self))
+    }
+    fn take_peak_overlap(&mut self) -> Option<f64> {
+        Some(crate::dem::gpu::GpuSystem::take_peak_overlap(self))
+    }
+    fn energy_round_off(&self) -> f64 {
+        f32_sum_round_off()
+    }
+    /// f32 overlaps: `D` formed from the fixed-point separation (one rounding of `|d0|`
+    /// and one of the scaling), the closest-point correction and `|D|` (≲ 6 more roundings
+    /// of a length ≤ `c_max`): `e_δ ≤ 8 u c_max`, plus the rounding of each centre to
+    /// `B/2³²` per step (`√3 B/2³²` per pair).
+    fn overlap_round_off(&self) -> f64 {
+        let p = self.params();
+        let c_max = 2.0 * (p.rod_radius + p.rod_half_length).max(p.sphere_radius) as f64;
+        8.0 * (f32::EPSILON as f64 / 2.0) * c_max + 3f64.sqrt() * p.pos_unit as f64
     }
 }

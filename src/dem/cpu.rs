@@ -391,6 +391,11 @@ impl CpuSystem {
         self.stats
     }
 
+    /// Number of particles.
+    pub fn state_len(&self) -> usize {
+        self.pos.len()
+    }
+
     /// Collisions (contacts that began) so far.
     pub fn collisions(&self) -> u64 {
         self.collisions

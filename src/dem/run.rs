@@ -217,6 +217,7 @@ pub fn run(
         save_checkpoint(backend, setup, &st)?;
     }
     let end_reason;
+    let mut collisions_prev = backend.collisions().unwrap_or(0);
     loop {
         let time = st.time();
         let c = st.scale();
@@ -268,11 +269,22 @@ pub fn run(
         }
         if scene.alpha < 1.0 {
             // Kinetic energy may grow only by the elastic energy stored in the contacts of
-            // the previous check, ≤ contacts · k δ_max²/2, plus round-off.
+            // the previous check, ≤ contacts · k δ_max²/2, plus the round-off of the two
+            // temperatures compared (f64 on the CPU, f32 sums on the GPU:
+            // `Backend::energy_round_off`).
             let t_prev = b2f(st.t_prev);
             let stored = st.contacts_prev as f64 * model.stiffness * b2f(st.overlap_prev).powi(2)
                 / (ns + nr) as f64;
-            if temps.t > t_prev + stored / (c * c) + 1e-9 * t_prev {
+            // Each contact that began since the last check may have gained the work error
+            // of its overlaps, ≤ 2 k e_δ δ_stop (`Backend::overlap_round_off`), i.e.
+            // 2/(3N) of that in T (T = 2/3 of the kinetic energy per particle or less).
+            let coll = backend.collisions().unwrap_or(0);
+            let begun = coll.saturating_sub(collisions_prev) + st.contacts_prev;
+            collisions_prev = coll;
+            let work = 2.0 * model.stiffness * backend.overlap_round_off() * overlap_bound;
+            let contact_round_off = begun as f64 * work * 2.0 / (3.0 * (ns + nr) as f64);
+            let round_off = backend.energy_round_off() * t_prev.max(temps.t);
+            if temps.t > t_prev + (stored + contact_round_off) / (c * c) + round_off {
                 return Err(stop(
                     &st,
                     backend,
@@ -506,7 +518,8 @@ fn write_run_json(
         },
         "health": {
             "overlap_stop [d]": OVERLAP_STOP_FACTOR * scene.overlap_tol * if scene.n_rods() > 0 { 2.0 * model.rod_radius.min(0.5) } else { 1.0 },
-            "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check (alpha < 1)",
+            "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check plus the round-off of the two temperatures (alpha < 1)",
+            "energy_round_off [relative]": backend.energy_round_off(),
         },
         "homogeneity": {
             "indicators": "density_dispersion = Var(n_c)/<n_c> on ~10 particles per cell (threshold 1 + 5 sqrt(2/M^3)); flow_energy_ratio = sum_c |P_c|^2/n_c / (M_occ T_tr) (threshold 1 + 5 sqrt(2/(3 M_occ)))",

@@ -90,7 +90,7 @@ impl FlatState {
     }
 }
 
-/// Host copies of every storage buffer, in binding order (bindings 1–12 of
+/// Host copies of every storage buffer, in binding order (bindings 1–14 of
 /// `shaders/common.wgsl`). The twins operate on these.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Buffers {
@@ -116,11 +116,14 @@ pub struct Buffers {
     pub cell_particles: Vec<u32>,
     /// 11: cell of each particle.
     pub particle_cell: Vec<u32>,
-    /// 12: `sums` workgroup partials (2 per workgroup).
+    /// 12: `sums` workgroup partials (3 per workgroup).
     pub partials: Vec<[f32; 4]>,
     /// 13: per block of `WG_SCAN` cells: count totals, then their exclusive prefix
     /// (`n_blocks + 1` entries).
     pub block_sums: Vec<u32>,
+    /// 14: per particle, contacts begun (`j > i`) and the bits of the peak overlap since
+    /// the last `sums`.
+    pub health: Vec<[u32; 2]>,
 }
 
 impl Buffers {
@@ -147,8 +150,9 @@ impl Buffers {
             cell_start: vec![0; params.n_cells as usize + 1],
             cell_particles: vec![0; n],
             particle_cell: vec![0; n],
-            partials: vec![[0.0; 4]; 2 * sums_workgroups(params.n) as usize],
+            partials: vec![[0.0; 4]; 3 * sums_workgroups(params.n) as usize],
             block_sums: vec![0; scan_blocks(params.n_cells) as usize + 1],
+            health: vec![[0; 2]; n],
         }
     }
 }

@@ -25,8 +25,9 @@ pub struct Params {
     pub damping: u32,
     /// Neighbour cells visited per direction: 1, or 0 when `M = 1`.
     pub reach: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// 1: `forces` counts the contacts that began since the previous evaluation (one
+    /// step earlier); 0 for an evaluation that follows no drift (after an upload).
+    pub count_begins: u32,
     /// Box side `B` (d).
     pub box_len: f32,
     /// `B/2³²`: length of one fixed-point position unit (d).
@@ -162,7 +163,7 @@ impl Params {
                 Damping::ReducedMass => 1,
             },
             reach,
-            _pad0: 0,
+            count_begins: 1,
             box_len: b as f32,
             pos_unit: (b / POS_SCALE) as f32,
             inv_pos_unit: (POS_SCALE / b) as f32,

@@ -37,7 +37,8 @@ mod slot {
     pub const PARTICLE_CELL: usize = 10;
     pub const PARTIALS: usize = 11;
     pub const BLOCK_SUMS: usize = 12;
-    pub const COUNT: usize = 13;
+    pub const HEALTH: usize = 13;
+    pub const COUNT: usize = 14;
 }
 
 /// Steps per command buffer in [`GpuSystem::step`] (bounds the encoder's size).
@@ -56,6 +57,11 @@ pub struct GpuSystem {
     n_spheres: usize,
     box_len: f64,
     software: bool,
+    /// Contacts that began so far (harvested from the `health` buffer by [`Self::sums`]).
+    collisions: u64,
+    /// Largest overlap at any force evaluation since the last [`Self::take_peak_overlap`]
+    /// (harvested by [`Self::sums`]).
+    peak_overlap: f64,
 }
 
 /// Rebuild the cell list on the GPU and evaluate the forces of the current positions: the
@@ -216,6 +222,8 @@ impl GpuSystem {
             n_spheres: state.n_spheres,
             box_len: model.box_len,
             software: probe.software,
+            collisions: 0,
+            peak_overlap: 0.0,
         };
         sys.refresh_forces();
         Ok(sys)
@@ -263,11 +271,32 @@ impl GpuSystem {
     }
 
     /// Raw sums of the current state (reduced on the GPU in f32 per workgroup of 256
-    /// particles, partials added here in f64 in workgroup order).
+    /// particles, partials added here in f64 in workgroup order). Also harvests the
+    /// health counters: contacts begun into [`Self::collisions`], the peak overlap into
+    /// [`Self::take_peak_overlap`].
     pub fn sums(&mut self) -> Sums {
         self.run_kernels(&[Kernel::Sums]);
         let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS);
-        sums_from_partials(&partials)
+        let (s, h) = sums_from_partials(&partials);
+        self.collisions += h.begun;
+        self.peak_overlap = self.peak_overlap.max(h.peak_overlap);
+        s
+    }
+
+    /// Contacts that began so far (pairs in contact at a force evaluation and not at the
+    /// one before, each pair counted once), as of the last [`Self::sums`]. Contacts
+    /// present at construction or after an [`Self::upload`] are not counted, as on the CPU.
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+
+    /// Largest overlap (units of `d`) at any force evaluation since the last call, the
+    /// forces kernel's per-particle running maximum reduced by `sums` (which this runs).
+    pub fn take_peak_overlap(&mut self) -> f64 {
+        let now = self.sums().max_overlap;
+        let p = self.peak_overlap.max(now);
+        self.peak_overlap = 0.0;
+        p
     }
 
     /// Multiplies every `v` and `ω` by `c` on the GPU. The stored forces are left as they
@@ -323,9 +352,19 @@ impl GpuSystem {
         self.refresh_forces();
     }
 
-    /// Rebuilds the cell list and evaluates the forces of the current positions.
+    /// Rebuilds the cell list and evaluates the forces of the current positions. No drift
+    /// precedes this evaluation, so it counts no begun contacts (`count_begins = 0`).
     fn refresh_forces(&mut self) {
+        self.set_count_begins(false);
         self.run_kernels(&CELLS_AND_FORCES);
+        self.set_count_begins(true);
+    }
+
+    /// Whether `forces` counts the contacts that began (see [`Params::count_begins`]).
+    pub fn set_count_begins(&mut self, on: bool) {
+        self.params.count_begins = on as u32;
+        self.queue
+            .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
     /// Runs the given kernels in order, in one compute pass and one submission, and waits.
@@ -372,6 +411,7 @@ impl GpuSystem {
             particle_cell: self.read(slot::PARTICLE_CELL),
             partials: self.read(slot::PARTIALS),
             block_sums: self.read(slot::BLOCK_SUMS),
+            health: self.read(slot::HEALTH),
         }
     }
 
@@ -392,6 +432,7 @@ impl GpuSystem {
             bytemuck::cast_slice(&b.particle_cell),
             bytemuck::cast_slice(&b.partials),
             bytemuck::cast_slice(&b.block_sums),
+            bytemuck::cast_slice(&b.health),
         ];
         for (k, bytes) in parts.iter().enumerate() {
             let buf = &self.buffers.storage[k];
@@ -495,12 +536,24 @@ fn request_adapter() -> Result<(wgpu::Adapter, AdapterProbe), GpuError> {
     ))
 }
 
+/// What the `sums` kernel harvests from the `health` buffer.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Harvest {
+    /// Contacts that began since the last harvest.
+    pub begun: u64,
+    /// Largest overlap at any force evaluation since the last harvest (units of `d`).
+    pub peak_overlap: f64,
+}
+
 /// Adds the `sums` workgroup partials in f64, in workgroup order (the host half of the
-/// reduction; see `shaders/sums.wgsl`).
-pub fn sums_from_partials(partials: &[[f32; 4]]) -> Sums {
+/// reduction; see `shaders/sums.wgsl`), and the harvested health counters.
+pub fn sums_from_partials(partials: &[[f32; 4]]) -> (Sums, Harvest) {
     let mut s = Sums::default();
-    for pair in partials.chunks_exact(2) {
-        let (a, b) = (pair[0], pair[1]);
+    let mut h = Harvest::default();
+    for part in partials.chunks_exact(3) {
+        let (a, b, c) = (part[0], part[1], part[2]);
+        h.begun += c[0].to_bits() as u64;
+        h.peak_overlap = h.peak_overlap.max(c[1] as f64);
         s.sphere_mv2 += a[0] as f64;
         s.rod_mv2 += a[1] as f64;
         s.rod_iw2 += a[2] as f64;
@@ -510,7 +563,7 @@ pub fn sums_from_partials(partials: &[[f32; 4]]) -> Sums {
         }
         s.contacts += b[3].to_bits() as u64;
     }
-    s
+    (s, h)
 }
 
 /// Checks the shapes of a state.
@@ -563,6 +616,7 @@ fn create_buffers(device: &wgpu::Device, params: &Params, host: &Buffers) -> Gpu
         init("particle_cell", bytemuck::cast_slice(&host.particle_cell)),
         init("partials", bytemuck::cast_slice(&host.partials)),
         init("block_sums", bytemuck::cast_slice(&host.block_sums)),
+        init("health", bytemuck::cast_slice(&host.health)),
     ];
     GpuBuffers {
         params: params_buf,

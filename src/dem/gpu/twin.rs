@@ -249,26 +249,57 @@ pub struct PairForce {
     pub s: (f32, f32),
 }
 
-/// Twin of WGSL `pair_force`: the contract's linear spring–dashpot (THEORY.md §3, §7).
-/// `D = p_b − p_a`, `δ = R_a + R_b − |D|`, `n = D/|D|`, `v_n = (v_b − v_a)·n + ω_b·arm_b −
-/// ω_a·arm_a`, `1/μ = 2 + (|arm_a|² + |arm_b|²)/I` or `μ = 1/2`, `γ = √(k μ factor)`,
-/// `f = kδ − γ v_n`.
-pub fn pair_force(p: &Params, a: &Body, b: &Body) -> PairForce {
-    let mut out = PairForce::default();
+/// Twin of WGSL `pair_geometry`: `D = p_b − p_a` of the closest core points and their
+/// axial parameters `(s_a, s_b)`.
+pub fn pair_geometry(p: &Params, a: &Body, b: &Body) -> (V3, f32, f32) {
     let d0 = min_image(p, b.q, a.q);
     let (sa, sb) = if p.n_rods > 0 {
         closest_params(d0, a.u, a.half_len, b.u, b.half_len)
     } else {
         (0.0, 0.0)
     };
-    let d = sub(add(d0, mul(sb, b.u)), mul(sa, a.u));
+    (sub(add(d0, mul(sb, b.u)), mul(sa, a.u)), sa, sb)
+}
+
+/// Twin of WGSL `touching`: `|D|² < (R_a + R_b)²` (cores at distance 0 touch).
+pub fn touching(p: &Params, a: &Body, b: &Body) -> bool {
+    let (d, _, _) = pair_geometry(p, a, b);
+    let reach = a.radius + b.radius;
+    dot(d, d) < reach * reach
+}
+
+/// Twin of WGSL `previous_body`: particle `i` one step earlier, its centre moved back by
+/// the fixed-point step `kick_drift` took, a rod's axis rotated back by `−ω Δt`.
+pub fn previous_body(p: &Params, i: u32, b: &Body) -> Body {
+    let mut o = *b;
+    for k in 0..3 {
+        let step = (b.v[k] * p.drift_units).round_ties_even() as i32;
+        o.q[k] = b.q[k].wrapping_sub(step as u32);
+    }
+    if p.n_rods > 0 && i >= p.n_spheres {
+        o.u = rotate_axis(b.u, mul(-p.dt, b.w));
+    }
+    o
+}
+
+/// Twin of WGSL `pair_force`: the contract's linear spring–dashpot (THEORY.md §3, §7).
+/// `D = p_b − p_a`, `δ = R_a + R_b − |D|`, `n = D/|D|` (`+z` when `|D| = 0`, as
+/// `contact::geometry` does on the CPU), `v_n = (v_b − v_a)·n + ω_b·arm_b − ω_a·arm_a`,
+/// `1/μ = 2 + (|arm_a|² + |arm_b|²)/I` or `μ = 1/2`, `γ = √(k μ factor)`, `f = kδ − γ v_n`.
+pub fn pair_force(p: &Params, a: &Body, b: &Body) -> PairForce {
+    let mut out = PairForce::default();
+    let (d, sa, sb) = pair_geometry(p, a, b);
     let dist2 = dot(d, d);
     let reach = a.radius + b.radius;
-    if dist2 >= reach * reach || dist2 == 0.0 {
+    if dist2 >= reach * reach {
         return out;
     }
     let dist = dist2.sqrt();
-    let n = d.map(|q| q / dist);
+    let n = if dist2 > 0.0 {
+        d.map(|q| q / dist)
+    } else {
+        [0.0, 0.0, 1.0]
+    };
     let overlap = reach - dist;
     let (arm_a, arm_b) = if p.n_rods > 0 {
         (mul(sa, cross(a.u, n)), mul(sb, cross(b.u, n)))
@@ -313,7 +344,9 @@ pub fn neighbour_cells(p: &Params, c: u32) -> Vec<u32> {
 
 /// Twin of `forces`: per particle, gather over the neighbour cells in the kernel's order,
 /// each pair evaluated with the lower index first; writes `force[i] = [F, max δ]`,
-/// `torque`, and `contact_count[i]` (partners `j > i` in contact).
+/// `torque`, and `contact_count[i]` (partners `j > i` in contact), and adds to
+/// `health[i]` the contacts with `j > i` that began (when `params.count_begins` is set)
+/// and the largest overlap.
 #[allow(clippy::too_many_arguments)]
 pub fn forces(
     p: &Params,
@@ -327,9 +360,11 @@ pub fn forces(
     cell_start: &[u32],
     cell_particles: &[u32],
     particle_cell: &[u32],
+    health: &mut [[u32; 2]],
 ) {
     for i in 0..p.n {
         let me = load_body(p, i, pos, vel, axis, omega);
+        let mut begun = 0u32;
         let mut f_sum = [0.0f32; 3];
         let mut t_sum = [0.0f32; 3];
         let mut max_overlap = 0.0f32;
@@ -350,6 +385,11 @@ pub fn forces(
                     f_sum = sub(f_sum, mul(pf.f, pf.n));
                     t_sum = sub(t_sum, mul(pf.f, pf.arm_a));
                     count += 1;
+                    if p.count_begins != 0
+                        && !touching(p, &previous_body(p, i, &me), &previous_body(p, j, &other))
+                    {
+                        begun += 1;
+                    }
                 } else {
                     f_sum = add(f_sum, mul(pf.f, pf.n));
                     t_sum = add(t_sum, mul(pf.f, pf.arm_b));
@@ -359,6 +399,8 @@ pub fn forces(
         }
         force[i as usize] = v4(f_sum, max_overlap);
         contact_count[i as usize] = count;
+        let h = health[i as usize];
+        health[i as usize] = [h[0] + begun, h[1].max(max_overlap.to_bits())];
         if p.n_rods > 0 && i >= p.n_spheres {
             torque[(i - p.n_spheres) as usize] = v4(t_sum, 0.0);
         }
@@ -465,7 +507,8 @@ pub fn rescale(p: &Params, vel: &mut [[f32; 4]], omega: &mut [[f32; 4]]) {
 }
 
 /// Twin of `sums`: per workgroup of `WG_SUMS` particles, the same binary-tree reduction
-/// in f32; writes two `vec4` partials per workgroup.
+/// in f32; writes three `vec4` partials per workgroup and harvests (sums, maximises and
+/// zeroes) the health counters.
 pub fn sums(
     p: &Params,
     vel: &[[f32; 4]],
@@ -473,6 +516,7 @@ pub fn sums(
     omega: &[[f32; 4]],
     contact_count: &[u32],
     partials: &mut [[f32; 4]],
+    health: &mut [[u32; 2]],
 ) {
     let wgs = super::sums_workgroups(p.n) as usize;
     let w = WG_SUMS as usize;
@@ -480,6 +524,7 @@ pub fn sums(
         let mut ra = vec![[0.0f32; 4]; w];
         let mut rb = vec![[0.0f32; 4]; w];
         let mut rc = vec![0u32; w];
+        let mut rh = vec![[0u32; 2]; w];
         for t in 0..w {
             let i = (g * w + t) as u32;
             if i < p.n {
@@ -495,6 +540,8 @@ pub fn sums(
                 ra[t][3] = force[i as usize][3];
                 rb[t] = v4(v, 0.0);
                 rc[t] = contact_count[i as usize];
+                rh[t] = health[i as usize];
+                health[i as usize] = [0, 0];
             }
         }
         let mut half = w / 2;
@@ -510,11 +557,14 @@ pub fn sums(
                 let (pb, qb) = (rb[t], rb[t + half]);
                 rb[t] = [pb[0] + qb[0], pb[1] + qb[1], pb[2] + qb[2], pb[3] + qb[3]];
                 rc[t] += rc[t + half];
+                let (g, k) = (rh[t], rh[t + half]);
+                rh[t] = [g[0] + k[0], g[1].max(k[1])];
             }
             half /= 2;
         }
-        partials[2 * g] = ra[0];
-        partials[2 * g + 1] = [rb[0][0], rb[0][1], rb[0][2], f32::from_bits(rc[0])];
+        partials[3 * g] = ra[0];
+        partials[3 * g + 1] = [rb[0][0], rb[0][1], rb[0][2], f32::from_bits(rc[0])];
+        partials[3 * g + 2] = [f32::from_bits(rh[0][0]), f32::from_bits(rh[0][1]), 0.0, 0.0];
     }
 }
 
@@ -548,6 +598,7 @@ pub fn forces_on(p: &Params, b: &mut super::Buffers) {
         &b.cell_start,
         &b.cell_particles,
         &b.particle_cell,
+        &mut b.health,
     );
 }
 
