@@ -16,6 +16,18 @@ pub enum HaffError {
         /// The allowed range in words, e.g. `must be a finite number >= 1`.
         allowed: &'static str,
     },
+    /// Bad input that is not a number out of range: a path that cannot be read or
+    /// written, a request too large for the machine, a malformed file. Exit status 2.
+    #[error("{flag}: {message}")]
+    Input {
+        /// The flag (or scene key) that carries the input, e.g. `--scene`.
+        flag: &'static str,
+        /// What is wrong, in one line, naming the user's own path once.
+        message: String,
+    },
+    /// Another process holds the resource (a run directory's lock). Exit status 1.
+    #[error("{0}")]
+    Busy(String),
     /// A numerical method failed to reach its target.
     #[error("{0}")]
     Numerical(String),

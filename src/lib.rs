@@ -30,6 +30,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod plot;
+pub mod resources;
 pub mod table;
 pub mod theory;
 pub mod units;

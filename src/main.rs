@@ -10,7 +10,7 @@ fn main() -> ExitCode {
     match haff::cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("Error: {e:#}");
+            eprintln!("Error: {}", haff::cli::error_line(&e));
             ExitCode::from(haff::cli::exit_code(&e))
         }
     }

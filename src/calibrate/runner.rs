@@ -133,6 +133,9 @@ impl ProcessRunner {
         }
         if resume {
             a.push("--resume".into());
+        } else if dir.join("run.json").exists() || dir.join("timeseries.csv").exists() {
+            // files of a run that left no checkpoint (or a damaged one): replace them
+            a.push("--force".into());
         }
         a.extend(self.extra_args.iter().cloned());
         a

@@ -18,13 +18,53 @@ use std::path::Path;
 
 /// Name of the marker of a finished run.
 pub const DONE_MARKER: &str = "calibrate.done";
-/// Has `scene` finished in `runs`?
+/// Name of the per-scene lock of a sweep (held while a sweep runs that scene).
+pub const SCENE_LOCK: &str = ".calibrate.lock";
+
+/// What a done marker records: the scene, and what its run finished with — the number of
+/// rows of `timeseries.csv` and the SHA-256 of the file — so that a run whose files were
+/// damaged afterwards (truncated, edited) no longer counts as finished.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DoneMarker {
+    /// The scene.
+    pub scene: SceneSpec,
+    /// Data rows of `timeseries.csv` (header excluded).
+    pub rows: usize,
+    /// SHA-256 of `timeseries.csv`, lower-case hex.
+    pub sha256: String,
+}
+
+/// SHA-256 of `bytes`, lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The marker of the run in `dir` as it is now (`None` without a readable time series).
+pub fn marker_of(scene: &SceneSpec, dir: &Path) -> Option<DoneMarker> {
+    let bytes = std::fs::read(dir.join("timeseries.csv")).ok()?;
+    let rows = bytes
+        .split(|&b| b == b'\n')
+        .filter(|l| !l.is_empty())
+        .count()
+        .saturating_sub(1);
+    Some(DoneMarker {
+        scene: scene.clone(),
+        rows,
+        sha256: sha256_hex(&bytes),
+    })
+}
+
+/// Has `scene` finished in `runs`, with the very files its marker records?
 pub fn is_done(scene: &SceneSpec, runs: &Path) -> bool {
     let dir = runs.join(scene.dir_name());
     let marker = std::fs::read_to_string(dir.join(DONE_MARKER))
         .ok()
-        .and_then(|s| serde_json::from_str::<SceneSpec>(&s).ok());
-    marker.as_ref() == Some(scene) && dir.join("timeseries.csv").is_file()
+        .and_then(|s| serde_json::from_str::<DoneMarker>(&s).ok());
+    marker.is_some_and(|m| m.scene == *scene && marker_of(scene, &dir).as_ref() == Some(&m))
 }
 
 /// What [`run_scenes`] did.
@@ -32,13 +72,27 @@ pub fn is_done(scene: &SceneSpec, runs: &Path) -> bool {
 pub struct SweepReport {
     /// Scenes run (or resumed) now.
     pub ran: usize,
-    /// Finished scenes reused.
+    /// Finished scenes reused (including those another sweep finished meanwhile).
     pub reused: usize,
 }
 
-/// Run every unfinished scene of `scenes` with `runner` into `runs`, in order, marking
-/// each as finished when its runner returns. `progress(done, total, scene, reused)` is
-/// called after each scene. Stops at the first failure (finished scenes stay finished).
+fn open_lock(dir: &Path) -> anyhow::Result<std::fs::File> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(dir.join(SCENE_LOCK))
+        .with_context(|| format!("creating the lock of {}", dir.display()))
+}
+
+/// Run every unfinished scene of `scenes` with `runner` into `runs`, marking each as
+/// finished ([`DoneMarker`]) when its runner returns. One writer per scene: a sweep takes
+/// the scene's lock ([`SCENE_LOCK`]) before looking at it; a scene locked by another
+/// sweep is put off and, after the others, waited for (then normally reused), so
+/// concurrent sweeps on one `runs` directory neither run a scene twice nor disturb each
+/// other's runs. `progress(done, total, scene, reused)` is called after each scene. Stops
+/// at the first failure (finished scenes stay finished).
 pub fn run_scenes(
     scenes: &[SceneSpec],
     runner: &dyn SceneRunner,
@@ -46,22 +100,44 @@ pub fn run_scenes(
     progress: &mut dyn FnMut(usize, usize, &SceneSpec, bool),
 ) -> anyhow::Result<SweepReport> {
     let mut rep = SweepReport::default();
-    for (k, s) in scenes.iter().enumerate() {
+    let mut put_off = Vec::new();
+    let mut k = 0;
+    let mut one = |s: &SceneSpec, rep: &mut SweepReport, k: &mut usize| -> anyhow::Result<()> {
         let reused = is_done(s, runs);
         if reused {
             rep.reused += 1;
         } else {
             let dir = runs.join(s.dir_name());
-            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
             runner
                 .run(s, &dir)
                 .with_context(|| format!("scene {}", s.dir_name()))?;
             Timeseries::read(&dir.join("timeseries.csv"))
                 .with_context(|| format!("scene {}: the runner's output", s.dir_name()))?;
-            crate::io::write_atomic(&dir.join(DONE_MARKER), serde_json::to_string(s)?.as_bytes())?;
+            let m = marker_of(s, &dir).context("the runner wrote no timeseries.csv")?;
+            crate::io::write_atomic(
+                &dir.join(DONE_MARKER),
+                serde_json::to_string(&m)?.as_bytes(),
+            )?;
             rep.ran += 1;
         }
-        progress(k + 1, scenes.len(), s, reused);
+        *k += 1;
+        progress(*k, scenes.len(), s, reused);
+        Ok(())
+    };
+    for s in scenes {
+        let lock = open_lock(&runs.join(s.dir_name()))?;
+        match lock.try_lock() {
+            Ok(()) => one(s, &mut rep, &mut k)?,
+            Err(std::fs::TryLockError::WouldBlock) => put_off.push((s, lock)),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("locking scene {}", s.dir_name()));
+            }
+        }
+    }
+    for (s, lock) in put_off {
+        lock.lock()
+            .with_context(|| format!("waiting for scene {}", s.dir_name()))?;
+        one(s, &mut rep, &mut k)?;
     }
     Ok(rep)
 }

@@ -63,7 +63,7 @@ pub struct CalibrateArgs {
     /// Rod fractions β, comma-separated (each in [0, 1]).
     #[arg(long, value_delimiter = ',', value_parser = parse::unit_interval)]
     pub beta: Option<Vec<f64>>,
-    /// Restitution coefficients α, comma-separated (each in (0, 1]).
+    /// Restitution coefficients α, comma-separated (each in (0, 1)).
     #[arg(long, value_delimiter = ',', value_parser = parse::unit_interval)]
     pub alpha: Option<Vec<f64>>,
     /// Packing fraction η (in (0, 0.3); default 0.007).
@@ -110,11 +110,11 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         g.beta = v.clone();
     }
     if let Some(v) = &a.alpha {
-        if let Some(&bad) = v.iter().find(|&&x| x <= 0.0) {
+        if let Some(&bad) = v.iter().find(|&&x| !(x > 0.0 && x < 1.0)) {
             return Err(HaffError::range(
                 "--alpha",
                 bad,
-                "each restitution coefficient must be in (0, 1]",
+                "each restitution coefficient must be in (0, 1): at alpha = 1 the gas does not cool and there is nothing to fit",
             ));
         }
         g.alpha = v.clone();
@@ -150,7 +150,35 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         DampingChoice::ReducedMass => Damping::ReducedMass,
     };
     grid::check_grid(&g)?;
-    Ok(g.normalized())
+    let g = g.normalized();
+    // Memory: every scene of the grid is held with its time series and analysis
+    // (≤ 64 KiB each: ≤ 500 rows × 13 columns × 8 B, plus the fits' copies).
+    let count =
+        (g.xi.len() as f64) * (g.beta.len() as f64) * (g.alpha.len() as f64) * (g.seeds as f64);
+    crate::resources::check_memory("--seeds", g.seeds, count * 65536.0)?;
+    Ok(g)
+}
+
+/// Check every scene of the grid as `haff dem` would, before anything runs, so a grid
+/// that the DEM refuses (e.g. `--quick --n 2`) fails at once with the DEM's one-line
+/// message and leaves no scene directory behind.
+pub fn check_dem_scenes(scenes: &[crate::calibrate::runner::SceneSpec]) -> Result<(), HaffError> {
+    for s in scenes {
+        let sc = crate::dem::scene::Scene {
+            n: s.n,
+            beta: s.beta,
+            xi: s.xi,
+            alpha: s.alpha,
+            eta: s.eta,
+            seed: s.seed,
+            damping: s.damping,
+            until_temperature: Some(s.until_temperature),
+            ..crate::dem::scene::Scene::default()
+        };
+        sc.validate()?;
+        crate::resources::check_memory("--n", s.n, sc.memory_estimate_bytes())?;
+    }
+    Ok(())
 }
 
 /// Run `haff calibrate`.
@@ -169,6 +197,9 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     };
     let predictions = a.predicted.as_deref().map(Predictions::read).transpose()?;
     let all = g.scenes();
+    if a.runner == RunnerChoice::Dem && !a.merge {
+        check_dem_scenes(&all)?;
+    }
     if !a.merge {
         let scenes = a.shard.map_or_else(|| all.clone(), |s| s.select(&all));
         let bar = std::io::stderr().is_terminal().then(|| {
@@ -214,21 +245,51 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     };
     let loaded = sweep::load_runs(&all, &a.runs, &o)?;
     let cal = calibration::calibrate(&g, &loaded, &o, &runner.name(), predictions.as_ref())?;
-    tables::write_tables(&cal, &a.out)?;
-    for p in tables::table_paths(&a.out) {
-        println!("wrote {}", p.display());
-    }
-    if !a.no_figures {
-        for p in figures::write_all(
-            &cal,
-            &loaded,
-            &a.out.join("figures"),
-            predictions.as_ref(),
-            &[],
-        )? {
-            println!("wrote {}", p.display());
+    // Tables and figures are written into a staging directory first and moved into
+    // place only when all of them are written, so a failure (a full disk) leaves the old
+    // set whole and never a mix of new tables and old figures.
+    let staging = a.out.join(format!(".staging{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&staging);
+    let written = (|| -> anyhow::Result<Vec<PathBuf>> {
+        tables::write_tables(&cal, &staging)?;
+        let mut files = tables::table_paths(&staging).to_vec();
+        if !a.no_figures {
+            files.extend(figures::write_all(
+                &cal,
+                &loaded,
+                &staging.join("figures"),
+                predictions.as_ref(),
+                &[],
+            )?);
         }
+        Ok(files)
+    })();
+    let files = match written {
+        Ok(f) => f,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e.context(format!(
+                "writing the tables and figures of {} (the previous ones are unchanged)",
+                a.out.display()
+            )));
+        }
+    };
+    for f in &files {
+        let rel = f.strip_prefix(&staging).unwrap_or(f);
+        let target = a.out.join(rel);
+        if let Some(d) = target.parent() {
+            std::fs::create_dir_all(d).map_err(|source| HaffError::Io {
+                context: format!("creating {}", d.display()),
+                source,
+            })?;
+        }
+        std::fs::rename(f, &target).map_err(|source| HaffError::Io {
+            context: format!("moving {} into place", target.display()),
+            source,
+        })?;
+        println!("wrote {}", target.display());
     }
+    let _ = std::fs::remove_dir_all(&staging);
     for f in cal.fits.iter().filter(|f| f.beta.is_none()) {
         match (f.fit, f.error()) {
             (Some(fit), Some(err)) => println!(

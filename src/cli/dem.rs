@@ -41,11 +41,11 @@ pub struct DemArgs {
     /// Time steps per contact time of the stiffest contact (>= 10).
     #[arg(long, value_parser = parse::positive)]
     pub steps_per_contact: Option<f64>,
-    /// Stop at this physical time [d sqrt(m/T0)].
-    #[arg(long, value_parser = parse::positive)]
+    /// Stop at this physical time [d sqrt(m/T0)] (one of the three end conditions).
+    #[arg(long, value_parser = parse::positive, conflicts_with_all = ["until_tau", "until_temperature"])]
     pub until_time: Option<f64>,
     /// Stop at this Haff time tau (needs a known Gamma~_o).
-    #[arg(long, value_parser = parse::positive)]
+    #[arg(long, value_parser = parse::positive, conflicts_with = "until_temperature")]
     pub until_tau: Option<f64>,
     /// Stop when T/T(0) falls to this value.
     #[arg(long, value_parser = parse::positive)]
@@ -72,8 +72,11 @@ pub struct DemArgs {
     #[arg(long)]
     pub no_rescale: bool,
     /// Continue the run in --out from its last checkpoint.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Replace a run already in --out (without it, an existing run is refused).
+    #[arg(long)]
+    pub force: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -118,10 +121,7 @@ pub fn gamma_tilde_o(xi: f64, beta: f64) -> Option<f64> {
 pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
     let mut s = match (&a.scene, base) {
         (Some(p), _) => {
-            let text = std::fs::read_to_string(p).map_err(|source| HaffError::Io {
-                context: format!("reading --scene {}", p.display()),
-                source,
-            })?;
+            let text = crate::resources::read_text("--scene", p)?;
             parse_scene_toml(&text)?
         }
         (None, Some(b)) => b,
@@ -192,6 +192,27 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         (build_scene(&a, None)?, None)
     };
     let model = scene.model()?;
+    crate::resources::check_memory("--n", scene.n, scene.memory_estimate_bytes())?;
+    // One writer per run directory; checked once the scene is known to be valid, so a
+    // bad flag leaves no directory behind.
+    crate::resources::writable_dir("--out", &a.out)?;
+    let _lock = crate::dem::run::lock_run_dir(&a.out)?;
+    crate::dem::run::remove_stale_temporaries(&a.out);
+    let has_run =
+        a.out.join("run.json").exists() || crate::dem::run::checkpoint_path(&a.out).exists();
+    if has_run && !a.resume && !a.force {
+        return Err(HaffError::Input {
+            flag: "--out",
+            message: format!(
+                "{} holds a run already; continue it with --resume or replace it with --force",
+                a.out.display()
+            ),
+        }
+        .into());
+    }
+    if a.force && !a.resume {
+        crate::dem::run::remove_run_files(&a.out)?;
+    }
     let mut notes = Vec::new();
     // `auto`: a hardware GPU when there is one; a software Vulkan driver (lavapipe) is
     // slower than the CPU backend, so `auto` then uses the CPU and says so.
@@ -247,10 +268,6 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
             (sys, DriverState::fresh())
         }
     };
-    std::fs::create_dir_all(&a.out).map_err(|source| HaffError::Io {
-        context: format!("creating --out {}", a.out.display()),
-        source,
-    })?;
     let setup = RunSetup {
         scene: &scene,
         model: &model,

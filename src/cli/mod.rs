@@ -43,12 +43,27 @@ pub enum Command {
     Plot(plot::PlotArgs),
 }
 
-/// Parse the process arguments. Every subcommand accepts negative numbers as values (so
-/// `--alpha -0.1` reaches the range check and gets its one-line message).
+/// The command with the value rules applied: every option that takes a value accepts one
+/// that starts with `-` (so `--alpha -0.1`, `--xi -inf` and `--shard -1/2` reach their
+/// value parsers and get the one-line range message instead of "unexpected argument").
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    Cli::command().mut_subcommands(|s| {
+        let s = s.allow_negative_numbers(true);
+        let ids: Vec<String> = s
+            .get_arguments()
+            .filter(|a| a.get_long().is_some() && a.get_action().takes_values())
+            .map(|a| a.get_id().to_string())
+            .collect();
+        ids.iter()
+            .fold(s, |s, id| s.mut_arg(id, |a| a.allow_hyphen_values(true)))
+    })
+}
+
+/// Parse the process arguments (see [`command`]).
 pub fn parse_args() -> Result<Cli, clap::Error> {
-    use clap::{CommandFactory, FromArgMatches};
-    let cmd = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
-    Cli::from_arg_matches(&cmd.try_get_matches()?)
+    use clap::FromArgMatches;
+    Cli::from_arg_matches(&command().try_get_matches()?)
 }
 
 /// Run a parsed command line.
@@ -68,9 +83,23 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     match e.downcast_ref::<crate::HaffError>() {
-        Some(crate::HaffError::OutOfRange { .. }) => 2,
+        Some(crate::HaffError::OutOfRange { .. }) | Some(crate::HaffError::Input { .. }) => 2,
         _ => 1,
     }
+}
+
+/// The error in one line: each cause appended once, unless the text already contains it
+/// (`HaffError::Io` shows its OS error itself, and anyhow's chain would repeat it).
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !out.contains(&c) {
+            out.push_str(": ");
+            out.push_str(&c);
+        }
+    }
+    out.replace('\n', " ")
 }
 
 /// Print a clap error. Help and version go to stdout with status 0; a usage error is
@@ -133,9 +162,22 @@ pub mod parse {
 
     /// An integer `>= 1` (sample counts, grid points).
     pub fn count(s: &str) -> Result<u64, String> {
-        match s.trim().parse::<u64>() {
+        let t = s.trim();
+        match t.parse::<u64>() {
             Ok(n) if n >= 1 => Ok(n),
-            _ => Err(format!("'{s}' is out of range: must be an integer >= 1")),
+            Ok(_) => Err(format!("'{s}' is out of range: must be an integer >= 1")),
+            Err(_) => match t.parse::<f64>() {
+                Ok(x) if x.is_finite() && x.fract() == 0.0 && x >= 1.0 && x < 1.8e19 => Err(
+                    format!("'{s}' is not an integer: write it out in digits ({x:.0})"),
+                ),
+                Ok(x) if x.is_finite() && x < 1.0 => {
+                    Err(format!("'{s}' is out of range: must be an integer >= 1"))
+                }
+                Ok(x) if x.is_finite() && x.fract() == 0.0 => Err(format!(
+                    "'{s}' is out of range: must be an integer >= 1 and < 2^64"
+                )),
+                _ => Err(format!("'{s}' is not an integer (>= 1)")),
+            },
         }
     }
 

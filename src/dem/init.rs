@@ -52,7 +52,11 @@ pub fn initial_state(scene: &Scene, model: &Model) -> Result<State> {
     // --- positions and axes: random sequential insertion on a cell grid -----------------
     let rod = scene.rod()?;
     let reach = contact_range(ns, nr, &rod).max(1e-9);
-    let nc = ((b / reach).floor() as usize).max(1);
+    // Cells at least `reach` wide, and no more than about 2N of them: coarser cells are
+    // always correct (only more candidates per check), and a dilute gas would otherwise
+    // ask for (B/reach)³ ≫ N mostly empty cells (18 GB at N = 10⁷).
+    let nc_dilute = ((2.0 * n.max(1) as f64).cbrt().ceil() as usize).max(1);
+    let nc = ((b / reach).floor() as usize).clamp(1, nc_dilute);
     let cell = |x: [f64; 3]| -> [usize; 3] {
         let f = |c: f64| (((c / b) * nc as f64) as usize).min(nc - 1);
         [f(x[0]), f(x[1]), f(x[2])]

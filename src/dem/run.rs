@@ -171,6 +171,19 @@ pub fn run(
     let started = std::time::Instant::now();
     let mut last_ckpt = std::time::Instant::now();
     if let Some(r) = &st.finished {
+        // The checkpoint holds every row: rewrite the files from it, so that a finished
+        // run whose time series was damaged afterwards is restored exactly.
+        if let Some(out) = setup.out {
+            write_timeseries(&out.join("timeseries.csv"), &st)?;
+            write_run_json(
+                &out.join("run.json"),
+                setup,
+                &st,
+                backend,
+                &format!("finished: {r}"),
+                0.0,
+            )?;
+        }
         return Ok(Summary {
             end_reason: format!("already finished ({r})"),
             driver: st.clone(),
@@ -560,6 +573,77 @@ fn save_checkpoint(backend: &mut dyn Backend, setup: &RunSetup, st: &DriverState
         source: std::io::Error::other(e),
     })?;
     write_atomic(&checkpoint_path(out), &text)
+}
+
+/// Take the lock of a run directory (`.haff.lock`, an exclusive advisory file lock held
+/// until the returned file is dropped or the process dies, even by `kill -9`), so that
+/// two processes never write one run. A held lock is refused with a one-line error.
+pub fn lock_run_dir(out: &Path) -> Result<std::fs::File> {
+    let p = out.join(".haff.lock");
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&p)
+        .map_err(|e| HaffError::Input {
+            flag: "--out",
+            message: format!(
+                "{}: cannot create its lock file: {}",
+                out.display(),
+                crate::resources::io_reason(&e)
+            ),
+        })?;
+    match f.try_lock() {
+        Ok(()) => Ok(f),
+        Err(std::fs::TryLockError::WouldBlock) => Err(HaffError::Busy(format!(
+            "--out {}: another haff process is writing this run; wait for it or choose another --out",
+            out.display()
+        ))),
+        Err(std::fs::TryLockError::Error(e)) => Err(HaffError::Io {
+            context: format!("locking {}", out.display()),
+            source: e,
+        }),
+    }
+}
+
+/// Remove the temporary files (`.NAME.tmpPID`) that an interrupted write left in a run
+/// directory and its `snapshots/`. Call with the run's lock held: no other writer exists.
+pub fn remove_stale_temporaries(out: &Path) {
+    for dir in [out.to_path_buf(), out.join("snapshots")] {
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if crate::io::is_temporary_name(&name) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// Remove a run's files (for `--force`): time series, run.json, checkpoint, snapshots.
+pub fn remove_run_files(out: &Path) -> Result<()> {
+    for f in ["timeseries.csv", "run.json", "checkpoint.json"] {
+        match std::fs::remove_file(out.join(f)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(HaffError::Io {
+                    context: format!("removing {} (--force)", out.join(f).display()),
+                    source,
+                });
+            }
+        }
+    }
+    let snaps = out.join("snapshots");
+    if snaps.is_dir() {
+        std::fs::remove_dir_all(&snaps).map_err(|source| HaffError::Io {
+            context: format!("removing {} (--force)", snaps.display()),
+            source,
+        })?;
+    }
+    Ok(())
 }
 
 /// Read a checkpoint written by [`run`].

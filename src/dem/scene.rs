@@ -100,14 +100,25 @@ impl Default for Scene {
     }
 }
 
+/// Largest number of particles (indices are 32-bit on both backends).
+pub const MAX_PARTICLES: u64 = (1 << 31) - 1;
+
 /// Parse a TOML scene. Unknown keys and malformed values give a one-line error that
 /// names the key (flag `--scene`).
 pub fn parse_scene_toml(text: &str) -> Result<Scene> {
     toml::from_str::<Scene>(text).map_err(|e| {
         let msg = e.message().replace('\n', " ");
+        // The key of the offending value: the text before `=` on its line.
         let at = e.span().map(|s| {
-            let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-            format!(" (line {line})")
+            let start = s.start.min(text.len());
+            let line = text[..start].matches('\n').count() + 1;
+            let line_text = text.lines().nth(line - 1).unwrap_or("");
+            match line_text.split_once('=') {
+                Some((k, _)) if !k.trim().is_empty() && !msg.contains(k.trim()) => {
+                    format!(" (key `{}`, line {line})", k.trim())
+                }
+                _ => format!(" (line {line})"),
+            }
         });
         HaffError::range(
             "--scene",
@@ -158,6 +169,16 @@ impl Scene {
     /// Number density `n = N / B³ = 6η/π` (units of `d⁻³`).
     pub fn number_density(&self) -> f64 {
         self.eta / PARTICLE_VOLUME
+    }
+
+    /// Memory a run of this scene needs, estimated from above (bytes): per particle the
+    /// f64 state, forces and torques (≤ 18 × 8 B), the backend's copies and neighbour
+    /// lists (≤ 40 × 8 B), the observables' copy of the state and its homogeneity grid
+    /// (≤ 20 × 8 B) and the checkpoint's JSON text (18 numbers of ≤ 21 characters, twice
+    /// while it is written): 1.5 KiB per particle in all, plus the placement grid of
+    /// [`crate::dem::init`] (≤ 2N cells of 24 B).
+    pub fn memory_estimate_bytes(&self) -> f64 {
+        self.n as f64 * (1536.0 + 2.0 * 24.0)
     }
 
     /// Check every field; the error names the flag and scene key and the allowed range.
@@ -214,7 +235,7 @@ impl Scene {
         }
         if !(fin(self.first_output) && self.first_output > 0.0) {
             return Err(HaffError::range(
-                "--first-output (first_output)",
+                "first_output (scene key)",
                 self.first_output,
                 "must be a finite time > 0",
             ));
@@ -264,6 +285,13 @@ impl Scene {
                 "T/T(0) must be in (0, 1)",
             ));
         }
+        if ends.iter().filter(|e| e.is_some()).count() > 1 {
+            return Err(HaffError::range(
+                "--until-time/--until-tau/--until-temperature",
+                "more than one",
+                "give exactly one end condition (until_time, until_tau or until_temperature)",
+            ));
+        }
         if ends.iter().all(|e| e.is_none()) {
             return Err(HaffError::range(
                 "--until-time/--until-tau/--until-temperature",
@@ -276,6 +304,13 @@ impl Scene {
                 "--until-tau (until_tau)",
                 self.until_tau.unwrap_or_default(),
                 "needs gamma_tilde_o (not known for this beta and xi yet); use --until-time or --until-temperature",
+            ));
+        }
+        if self.n > MAX_PARTICLES {
+            return Err(HaffError::range(
+                "--n (n)",
+                self.n,
+                "at most 2^31 - 1 particles (32-bit particle indices)",
             ));
         }
         let (ns, nr) = (self.n_spheres(), self.n_rods());
