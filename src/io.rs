@@ -63,7 +63,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         // the target is a directory: the rename fails after the temporary was written
         let p = dir.path().join("x.csv");
-        std::fs::create_dir(p.join("inner")).unwrap();
+        std::fs::create_dir_all(p.join("inner")).unwrap();
         let e = super::write_atomic(&p, b"a").unwrap_err().to_string();
         assert!(
             e.starts_with(&format!("writing {}", p.display())) && !e.contains(".tmp"),

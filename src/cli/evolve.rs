@@ -79,6 +79,17 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
         );
     }
     let rod = Rod::new(a.xi)?;
+    if a.xi == 1.0 && a.beta > 0.0 {
+        // No collision turns the rods' rotation into translation at ξ = 1 (a sphere's
+        // torque-free contact): θ is conserved, T levels off at β θ(0) and an end
+        // temperature below that is never reached.
+        return Err(crate::HaffError::range(
+            "--xi",
+            a.xi,
+            "must be > 1 with rods: at xi = 1 the rotation decouples, theta is conserved and T levels off at beta theta(0)",
+        )
+        .into());
+    }
     let paper = evolution::paper_start(a.beta);
     let start = Temperatures::new(
         a.t_s0.unwrap_or(paper.t_s),

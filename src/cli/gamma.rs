@@ -49,8 +49,8 @@ pub struct GammaArgs {
     /// Target relative error of Γ̃ (> 0). Default 1e-10 (quadrature), 1e-4 (sampling).
     #[arg(long, value_parser = parse::positive, conflicts_with = "samples")]
     pub tol: Option<f64>,
-    /// Points per bracket for sampling (>= 1; implies sampling under --method auto).
-    #[arg(long, value_parser = parse::count)]
+    /// Points per bracket for sampling (>= 2; implies sampling under --method auto).
+    #[arg(long, value_parser = parse::samples)]
     pub samples: Option<u64>,
     /// Seed of the random streams (sampling).
     #[arg(long, default_value_t = 1)]
@@ -92,17 +92,26 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
                     samples: n,
                     seed: a.seed,
                 };
-                (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
+                // No --tol with a fixed sample count: judged against the sampling default.
+                let r = cooling::gamma_tilde(&rod, beta, &temps, m)?;
+                let met = r.gamma_tilde.relative_error() <= DEFAULT_SAMPLING_TOL;
+                (r, m, met)
             }
-            None => {
-                adaptive_sampling(&rod, beta, &temps, a.sampler, a.seed, a.tol.unwrap_or(1e-4))?
-            }
+            None => adaptive_sampling(
+                &rod,
+                beta,
+                &temps,
+                a.sampler,
+                a.seed,
+                a.tol.unwrap_or(DEFAULT_SAMPLING_TOL),
+            )?,
         }
     } else {
-        let m = Method::Quadrature {
-            rel_tol: a.tol.unwrap_or(1e-10),
-        };
-        (cooling::gamma_tilde(&rod, beta, &temps, m)?, m, true)
+        let rel_tol = a.tol.unwrap_or(1e-10);
+        let m = Method::Quadrature { rel_tol };
+        let r = cooling::gamma_tilde(&rod, beta, &temps, m)?;
+        let met = r.gamma_tilde.relative_error() <= rel_tol;
+        (r, m, met)
     };
     let seconds = start.elapsed().as_secs_f64();
     let zeta = a.alpha.map(|al| result.gamma_tilde.scale(1.0 - al * al));
@@ -118,6 +127,10 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// Relative error of Γ̃ that `tolerance_met` judges a sampling estimate against when no
+/// `--tol` is given.
+pub const DEFAULT_SAMPLING_TOL: f64 = 1e-4;
 
 /// Double the sample count until the relative standard error of Γ̃ is at most `tol`.
 fn adaptive_sampling(

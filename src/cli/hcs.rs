@@ -41,8 +41,8 @@ pub struct HcsArgs {
     /// Evaluator of the partial rates with --rates-at.
     #[arg(long, value_enum, default_value_t = RatesMethod::Nodes, requires = "rates_at")]
     pub method: RatesMethod,
-    /// Points per bracket for --method sampling (>= 1).
-    #[arg(long, value_parser = parse::count, default_value_t = 1 << 20, requires = "rates_at")]
+    /// Points per bracket for --method sampling (>= 2).
+    #[arg(long, value_parser = parse::samples, default_value_t = 1 << 20, requires = "rates_at")]
     pub samples: u64,
     /// Seed of the random streams (--method sampling).
     #[arg(long, default_value_t = 1, requires = "rates_at")]

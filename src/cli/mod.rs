@@ -181,6 +181,19 @@ pub mod parse {
         }
     }
 
+    /// A sample count `>= 2`: a standard error needs at least two samples.
+    pub fn samples(s: &str) -> Result<u64, String> {
+        count(s).and_then(|n| {
+            if n >= 2 {
+                Ok(n)
+            } else {
+                Err(format!(
+                    "'{s}' is out of range: must be an integer >= 2 (an error bar needs two samples)"
+                ))
+            }
+        })
+    }
+
     fn finite(s: &str) -> Result<f64, String> {
         match s.trim().parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),

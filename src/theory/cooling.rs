@@ -43,6 +43,19 @@ impl Temperatures {
         Ok(Temperatures { t_s, t_r, theta })
     }
 
+    /// The same state in units of its mixture temperature `T` (so `T = 1`): the rates
+    /// and `Γ̃` depend only on the ratios `T_X/T`, and in this form temperatures such as
+    /// 10⁻³⁰⁰ and 10³⁰⁰ neither overflow nor underflow in `T^{3/2}`. A ratio below the
+    /// smallest f64 becomes 0 (its terms are below the f64 resolution of the others).
+    pub fn scaled_to_mixture(&self, beta: f64) -> Self {
+        let t = self.mixture(beta);
+        Temperatures {
+            t_s: self.t_s / t,
+            t_r: self.t_r / t,
+            theta: self.theta / t,
+        }
+    }
+
     /// Mixture temperature `T = (1−β) T_S + β T_R + β θ` (Eq. 1).
     pub fn mixture(&self, beta: f64) -> f64 {
         (1.0 - beta) * self.t_s + beta * (self.t_r + self.theta)
@@ -154,11 +167,41 @@ fn eq12(
     method: Method,
 ) -> Result<(Estimate, Estimate, Estimate)> {
     check_beta(beta)?;
-    let b_rr = brackets::rr(rod, phi_rr(rod, temps), method);
-    let b_rs = brackets::rs(rod, phi_rs(rod, temps), method);
-    let [w_rr, w_rs, w_ss] = bracket_weights(beta, temps);
-    let value = w_rr * b_rr.value + w_rs * b_rs.value + w_ss * brackets::ss();
-    let gamma = Estimate::new(value, combine(method, w_rr * b_rr.error, w_rs * b_rs.error));
+    // Scaled form: Γ̃ depends only on the ratios T_X/T, so the temperatures are divided
+    // by T first, and each weight is taken into its integrand,
+    // `w_RR Φ_RR(X) = c β² (T_R/T + (3m/4I)(θ/T) X)^{3/2} / (1 + (m/2I) X)` and
+    // `w_RS Φ_RS(a²) = c 2β(1−β) ((T_R+T_S)/2T + (3m/4I)(θ/T) a²)^{3/2} / (1 + (m/2I) a²)`,
+    // so that no factor overflows or underflows on its own (θ/T_R = 10²⁵⁰ would overflow
+    // Φ_RR while its weight underflows, and their product came out as an exact 0).
+    let t = temps.mixture(beta);
+    let (ts, tr, th) = (temps.t_s / t, temps.t_r / t, temps.theta / t);
+    let k = rod.k();
+    let c = 3f64.sqrt() / (9.0 * SQRT_PI);
+    let q = 0.75 * k * th * 2.0; // (3m/4I) θ/T with k = m/2I
+    let s_rs = 0.5 * (tr + ts);
+    let wb_rr = brackets::rr(
+        rod,
+        move |x: f64| (tr + q * x).powf(1.5) / (1.0 + k * x),
+        method,
+    );
+    let wb_rs = brackets::rs(
+        rod,
+        move |x: f64| (s_rs + q * x).powf(1.5) / (1.0 + k * x),
+        method,
+    );
+    let (w_rr, w_rs, w_ss) = (
+        c * beta * beta,
+        c * 2.0 * beta * (1.0 - beta),
+        c * (1.0 - beta) * (1.0 - beta) * ts.powf(1.5),
+    );
+    let value = w_rr * wb_rr.value + w_rs * wb_rs.value + w_ss * brackets::ss();
+    let gamma = Estimate::new(
+        value,
+        combine(method, w_rr * wb_rr.error, w_rs * wb_rs.error),
+    );
+    // The brackets themselves, ⟨Φ⟩ = (scaled bracket) / (T_X/T)^{3/2}.
+    let b_rr = wb_rr.scale(tr.powf(-1.5));
+    let b_rs = wb_rs.scale(s_rs.powf(-1.5));
     Ok((gamma, b_rr, b_rs))
 }
 

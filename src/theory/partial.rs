@@ -219,7 +219,7 @@ pub fn partial_rates(
 ) -> Result<PartialRates> {
     check_beta(beta)?;
     check_alpha(alpha)?;
-    let temps = Temperatures::new(temps.t_s, temps.t_r, temps.theta)?;
+    let temps = Temperatures::new(temps.t_s, temps.t_r, temps.theta)?.scaled_to_mixture(beta);
     let kern = Kernel::new(rod, alpha, &temps);
     let (ss, _) = kern.ss();
     let b = Brackets {
@@ -355,7 +355,7 @@ impl NodeSet {
     ) -> Result<PartialRates> {
         check_beta(beta)?;
         check_alpha(alpha)?;
-        let temps = Temperatures::new(temps.t_s, temps.t_r, temps.theta)?;
+        let temps = Temperatures::new(temps.t_s, temps.t_r, temps.theta)?.scaled_to_mixture(beta);
         let kern = Kernel::new(&self.rod, alpha, &temps);
         let (ss, _) = kern.ss();
         let rr = |nodes: &[(f64, f64)]| {

@@ -97,6 +97,10 @@ impl Moments {
     /// Mean and standard error of the mean, with the round-off floor of the sums.
     fn mean_and_se(&self) -> (f64, f64) {
         let mean = self.sum / self.n;
+        if self.n < 2.0 {
+            // one sample has no spread to estimate: no error bar, not a zero one
+            return (mean, f64::INFINITY);
+        }
         let var = ((self.sum_sq - self.n * mean * mean) / (self.n - 1.0)).max(0.0);
         (mean, (var / self.n).sqrt().hypot(roundoff(self.n, mean)))
     }
