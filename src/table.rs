@@ -34,8 +34,7 @@ pub fn num(x: f64) -> String {
 pub fn measured(x: Option<f64>, err: Option<f64>) -> String {
     match (x, err) {
         (Some(v), Some(e)) if v.is_finite() && e.is_finite() && e > 0.0 => {
-            let decimals = (1 - e.log10().floor() as i32).max(0) as usize;
-            format!("{v:.decimals$}")
+            crate::format::fixed(v, e)
         }
         _ => cell(x),
     }
@@ -78,11 +77,10 @@ impl Table {
     /// Add a row; errors when its length differs from the number of columns.
     pub fn push(&mut self, row: Vec<String>) -> Result<()> {
         if row.len() != self.columns.len() {
-            return Err(HaffError::Numerical(format!(
-                "table row has {} cells, expected {}",
-                row.len(),
-                self.columns.len()
-            )));
+            return Err(HaffError::RowLength {
+                cells: row.len(),
+                expected: self.columns.len(),
+            });
         }
         self.rows.push(row);
         Ok(())
@@ -131,7 +129,7 @@ impl Table {
             .has_headers(true)
             .flexible(false)
             .from_reader(body.as_bytes());
-        let bad = |e: csv::Error| HaffError::Numerical(format!("malformed CSV: {e}"));
+        let bad = |error: csv::Error| HaffError::MalformedCsv { error };
         let columns: Vec<String> = r
             .headers()
             .map_err(bad)?

@@ -78,11 +78,11 @@ fn f64v(a: [f32; 4]) -> V {
 fn cell_parity(m: &Model, st: &State) {
     let mut g = gpu(m, st);
     let p = g.params();
-    let mut h = g.buffers();
+    let mut h = g.buffers().unwrap();
     g.run_kernels(&[Kernel::CellClear, Kernel::CellCount]);
     twin::cell_clear(&p, &mut h.cell_counter);
     twin::cell_count(&p, &h.pos, &mut h.cell_counter, &mut h.particle_cell);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(
         d.particle_cell, h.particle_cell,
         "cell_count: cells of the particles"
@@ -100,7 +100,7 @@ fn cell_parity(m: &Model, st: &State) {
     let counts = h.cell_counter.clone();
     g.run_kernels(&[Kernel::CellScan]);
     twin::cell_scan(&p, &h.cell_counter, &mut h.cell_start, &mut h.block_sums);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(
         d.cell_start[..p.n_cells as usize],
         h.cell_start[..p.n_cells as usize],
@@ -109,10 +109,14 @@ fn cell_parity(m: &Model, st: &State) {
     assert_eq!(d.block_sums, h.block_sums, "cell_scan: block totals");
     g.run_kernels(&[Kernel::CellScanBlocks]);
     twin::cell_scan_blocks(&p, &mut h.block_sums);
-    assert_eq!(g.buffers().block_sums, h.block_sums, "cell_scan_blocks");
+    assert_eq!(
+        g.buffers().unwrap().block_sums,
+        h.block_sums,
+        "cell_scan_blocks"
+    );
     g.run_kernels(&[Kernel::CellScanAdd]);
     twin::cell_scan_add(&p, &mut h.cell_counter, &mut h.cell_start, &h.block_sums);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     assert_eq!(d.cell_start, h.cell_start, "cell_scan_add: starts");
     assert_eq!(d.cell_counter, h.cell_counter, "cell_scan_add: cursors");
     // Independent check: the starts are the exclusive prefix sum of the counts.
@@ -133,7 +137,7 @@ fn cell_parity(m: &Model, st: &State) {
         &mut h.cell_particles,
         &h.particle_cell,
     );
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     for c in 0..p.n_cells as usize {
         let r = h.cell_start[c] as usize..h.cell_start[c + 1] as usize;
         let mut a = d.cell_particles[r.clone()].to_vec();
@@ -142,7 +146,11 @@ fn cell_parity(m: &Model, st: &State) {
     }
     g.run_kernels(&[Kernel::CellSort]);
     twin::cell_sort(&p, &h.cell_start, &mut h.cell_particles);
-    assert_eq!(g.buffers().cell_particles, h.cell_particles, "cell_sort");
+    assert_eq!(
+        g.buffers().unwrap().cell_particles,
+        h.cell_particles,
+        "cell_sort"
+    );
 }
 
 #[test]
@@ -262,7 +270,7 @@ fn forces_parity(beta: f64, seed: u64) {
     let mut p = g.params();
     assert_eq!(p.count_begins, 1, "counting is on for every step");
     p.count_begins = 0;
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut h = d.clone();
     h.health.iter_mut().for_each(|x| *x = [0, 0]);
     twin::forces_on(&p, &mut h);
@@ -370,11 +378,11 @@ fn integrator_and_rescale_kernels_match_twins() {
     let (m, st) = contact_scene(500, 0.5, 31);
     let mut g = gpu(&m, &st);
     let p = g.params();
-    let h0 = g.buffers();
+    let h0 = g.buffers().unwrap();
     let ns = p.n_spheres as usize;
 
     g.run_kernels(&[Kernel::KickDrift]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut h = h0.clone();
     twin::kick_drift(
         &p,
@@ -415,7 +423,7 @@ fn integrator_and_rescale_kernels_match_twins() {
     // Kick on the new state, starting from identical buffers on both sides.
     g.set_buffers(&h);
     g.run_kernels(&[Kernel::Kick]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let h1 = h.clone();
     twin::kick(
         &p,
@@ -451,7 +459,7 @@ fn integrator_and_rescale_kernels_match_twins() {
     g.set_buffers(&h);
     g.set_scale(0.7);
     g.run_kernels(&[Kernel::Rescale]);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let mut pp = p;
     pp.scale = 0.7;
     twin::rescale(&pp, &mut h.vel, &mut h.omega);
@@ -469,9 +477,9 @@ fn sums_kernel_matches_twin_and_f64() {
     let mut g = gpu(&m, &st);
     let p = g.params();
     // Before `sums`: the health buffer holds the peaks of the first force evaluation.
-    let d0 = g.buffers();
-    let s = g.sums();
-    let d = g.buffers();
+    let d0 = g.buffers().unwrap();
+    let s = g.sums().unwrap();
+    let d = g.buffers().unwrap();
     assert!(
         d.health.iter().all(|h| *h == [0, 0]),
         "sums must zero the health counters it harvests"
@@ -583,7 +591,7 @@ fn whole_steps_match_twin() {
     let (m, st) = contact_scene(500, 0.5, 91);
     let mut g = gpu(&m, &st);
     let p = g.params();
-    let mut h = g.buffers();
+    let mut h = g.buffers().unwrap();
     let mut contact_steps = 0u64;
     let mut max_speed: f64 = 0.0;
     for _ in 0..n_steps {
@@ -597,7 +605,7 @@ fn whole_steps_match_twin() {
         }
     }
     g.step(n_steps);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let sums = |b: &Buffers| {
         let mut part = b.partials.clone();
         let mut health = b.health.clone();
@@ -756,7 +764,7 @@ fn begun_contacts_and_peak_overlap_match_twin_and_an_independent_count() {
     let mut g = gpu(&m, &st);
     let p = g.params();
     let h0 = {
-        let mut h = g.buffers();
+        let mut h = g.buffers().unwrap();
         h.health.iter_mut().for_each(|x| *x = [0, 0]);
         h
     };
@@ -792,11 +800,11 @@ fn begun_contacts_and_peak_overlap_match_twin_and_an_independent_count() {
     let (independent, slack, peak) = count_by_contact_sets(
         &p,
         n_steps,
-        || g.borrow_mut().buffers(),
+        || g.borrow_mut().buffers().unwrap(),
         || g.borrow_mut().step(1),
     );
     let mut g = g.into_inner();
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let gpu_begun: u64 = d.health.iter().map(|x| x[0] as u64).sum();
     let gpu_peak = d
         .health
@@ -815,11 +823,14 @@ fn begun_contacts_and_peak_overlap_match_twin_and_an_independent_count() {
         peak.max(first),
         "GPU peak vs its largest per-step overlap"
     );
-    let s = g.sums();
+    let s = g.sums().unwrap();
     assert_eq!(g.collisions(), gpu_begun, "collisions() after the harvest");
-    assert_eq!(g.take_peak_overlap(), (gpu_peak as f64).max(s.max_overlap));
     assert_eq!(
-        g.take_peak_overlap(),
+        g.take_peak_overlap().unwrap(),
+        (gpu_peak as f64).max(s.max_overlap)
+    );
+    assert_eq!(
+        g.take_peak_overlap().unwrap(),
         s.max_overlap,
         "take_peak_overlap starts again from the current overlap"
     );
@@ -828,7 +839,12 @@ fn begun_contacts_and_peak_overlap_match_twin_and_an_independent_count() {
 /// Largest overlap of the first force evaluation of a fresh GPU system.
 fn h_first_peak(st: &State, m: &Model) -> f32 {
     let mut g = gpu(m, st);
-    g.buffers().force.iter().map(|f| f[3]).fold(0.0, f32::max)
+    g.buffers()
+        .unwrap()
+        .force
+        .iter()
+        .map(|f| f[3])
+        .fold(0.0, f32::max)
 }
 
 /// Cores that touch exactly (distance 0): two spheres at one centre and two rods crossing
@@ -851,7 +867,7 @@ fn exact_touch_is_a_contact_along_z_on_cpu_and_gpu() {
         omega: vec![[0.0; 3], [0.0; 3]],
     };
     let mut g = gpu(&m, &st);
-    let d = g.buffers();
+    let d = g.buffers().unwrap();
     let cpu = haff::dem::cpu::CpuSystem::new(&m, &st, 0.3).unwrap();
     let ck = cpu.checkpoint();
     assert_eq!(ck.last_contacts, 2, "CPU: both pairs are contacts");

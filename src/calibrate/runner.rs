@@ -7,14 +7,14 @@
 //! `<dir>/run.json`. It may be handed a directory holding a partial run and should then
 //! resume it.
 
+use super::error::{CalibrateError, Result, RunnerError};
 use super::fit::{chi_carnahan_starling, gamma_o, number_density};
 use super::timeseries::Timeseries;
 use crate::dem::state::Damping;
 use crate::geometry::Rod;
+use crate::random::normal;
 use crate::theory::{Method, cooling};
-use anyhow::Context;
 use rand::SeedableRng;
-use rand_distr_free::normal;
 use std::path::{Path, PathBuf};
 
 /// One DEM scene of the sweep (reduced units, `crate::units`; `T(0) = 1`).
@@ -32,7 +32,7 @@ pub struct SceneSpec {
     pub eta: f64,
     /// Seed of the initial state.
     pub seed: u64,
-    /// Damping model of the contacts (THEORY.md §7).
+    /// Damping model of the contacts (theory notes [§7](crate::theory::notes::simulation)).
     pub damping: Damping,
     /// End of the run: `T/T(0)` (dimensionless).
     pub until_temperature: f64,
@@ -49,18 +49,10 @@ impl SceneSpec {
             self.alpha,
             self.n,
             self.eta,
-            damping_name(self.damping),
+            self.damping.name(),
             self.until_temperature,
             self.seed
         )
-    }
-}
-
-/// `contact-mass` or `reduced-mass` (the `haff dem --damping` values).
-pub fn damping_name(d: Damping) -> &'static str {
-    match d {
-        Damping::ContactMass => "contact-mass",
-        Damping::ReducedMass => "reduced-mass",
     }
 }
 
@@ -71,7 +63,7 @@ pub const OUTPUTS_PER_DECADE: u32 = 50;
 /// Produces the cooling history of a scene in a directory.
 pub trait SceneRunner: Sync {
     /// Run (or resume) `scene`, writing `dir/timeseries.csv` (and optionally `dir/run.json`).
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()>;
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError>;
     /// Short name for table headers (`dem`, `mean-field`).
     fn name(&self) -> String;
 }
@@ -91,9 +83,9 @@ pub struct ProcessRunner {
 
 impl ProcessRunner {
     /// The runner that calls the current executable's `dem` subcommand.
-    pub fn current() -> anyhow::Result<Self> {
+    pub fn current() -> Result<Self> {
         Ok(ProcessRunner {
-            exe: std::env::current_exe().context("locating the haff executable")?,
+            exe: std::env::current_exe().map_err(CalibrateError::LocateExe)?,
             extra_args: Vec::new(),
         })
     }
@@ -117,7 +109,7 @@ impl ProcessRunner {
             "--until-temperature".into(),
             scene.until_temperature.to_string(),
             "--damping".into(),
-            damping_name(scene.damping).into(),
+            scene.damping.name().into(),
             "--out".into(),
             dir.display().to_string(),
             "--quiet".into(),
@@ -143,13 +135,16 @@ impl ProcessRunner {
 }
 
 impl SceneRunner for ProcessRunner {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError> {
         let resume = dir.join("checkpoint.json").is_file();
         let out = std::process::Command::new(&self.exe)
             .args(self.args(scene, dir, resume))
             .stdin(std::process::Stdio::null())
             .output()
-            .with_context(|| format!("starting {} dem", self.exe.display()))?;
+            .map_err(|error| CalibrateError::StartDem {
+                exe: self.exe.clone(),
+                error,
+            })?;
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
             let line = err
@@ -157,22 +152,28 @@ impl SceneRunner for ProcessRunner {
                 .rev()
                 .find(|l| !l.trim().is_empty())
                 .unwrap_or("(no message)");
-            anyhow::bail!(
-                "haff dem failed for {} ({}): {line}",
-                scene.dir_name(),
-                out.status
-            );
+            return Err(CalibrateError::DemFailed {
+                scene: scene.dir_name(),
+                status: out.status,
+                line: line.to_string(),
+            }
+            .into());
         }
         // the DEM marks a complete run with `"status": "finished: <reason>"` in run.json
         if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("parsing {}/run.json", dir.display()))?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).map_err(|error| CalibrateError::RunJson {
+                    dir: dir.to_path_buf(),
+                    error,
+                })?;
             if let Some(st) = v.get("status").and_then(|s| s.as_str()) {
-                anyhow::ensure!(
-                    st.starts_with("finished"),
-                    "haff dem left {} with status '{st}'",
-                    scene.dir_name()
-                );
+                if !st.starts_with("finished") {
+                    return Err(CalibrateError::DemUnfinished {
+                        scene: scene.dir_name(),
+                        status: st.to_string(),
+                    }
+                    .into());
+                }
             }
         }
         Ok(())
@@ -186,7 +187,7 @@ impl SceneRunner for ProcessRunner {
 /// ratios relaxing from equipartition to chosen plateaus, and seeded multiplicative noise,
 /// written as a DEM `timeseries.csv`. No collisions are simulated.
 ///
-/// `T/T(0) = (1+τ)^{−2}`, `τ = (1−α²)/2 · n χ(η) Γ̃_o(ξ, β; D_RR, D_RS) · t` (THEORY.md §5),
+/// `T/T(0) = (1+τ)^{−2}`, `τ = (1−α²)/2 · n χ(η) Γ̃_o(ξ, β; D_RR, D_RS) · t` (theory notes [§5](crate::theory::notes::cooling)),
 /// `D_RR` exact, `D_RS = d_rs_factor × (exact closed form)`. Ratios:
 /// `r(τ) = r_∞ + (r_eq − r_∞) e^{−τ/τ_tr}` with `r_∞` = `tr_over_ts` for `T_R/T_S` and
 /// `θ/T_R = 2/3 · (1 + theta_excess / ξ²)`. Each partial temperature is multiplied by
@@ -230,7 +231,7 @@ impl Default for MeanFieldRunner {
 
 impl MeanFieldRunner {
     /// The `D_RS` (units `d²`) the synthetic gas of aspect ratio `xi` uses.
-    pub fn true_d_rs(&self, xi: f64) -> anyhow::Result<f64> {
+    pub fn true_d_rs(&self, xi: f64) -> Result<f64> {
         Ok(self.d_rs_factor * crate::theory::reference::d_rs_closed_form(&Rod::new(xi)?))
     }
 
@@ -240,7 +241,7 @@ impl MeanFieldRunner {
     }
 
     /// The synthetic history of `scene`.
-    pub fn timeseries(&self, scene: &SceneSpec) -> anyhow::Result<Timeseries> {
+    pub fn timeseries(&self, scene: &SceneSpec) -> Result<Timeseries> {
         let rod = Rod::new(scene.xi)?;
         let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
         let g = gamma_o(scene.beta, d_rr, self.true_d_rs(scene.xi)?);
@@ -320,7 +321,7 @@ fn stream_seed(s: &SceneSpec) -> u64 {
 }
 
 impl SceneRunner for MeanFieldRunner {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError> {
         let ts = self.timeseries(scene)?;
         ts.to_table().write(&dir.join("timeseries.csv"))?;
         let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": env!("CARGO_PKG_VERSION") });
@@ -332,22 +333,5 @@ impl SceneRunner for MeanFieldRunner {
     }
     fn name(&self) -> String {
         "mean-field".into()
-    }
-}
-
-/// Standard normal deviates by the polar Box–Muller method (rand 0.9 has no `Normal`
-/// without `rand_distr`).
-mod rand_distr_free {
-    use rand::Rng;
-    /// One standard normal deviate.
-    pub fn normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-        loop {
-            let u: f64 = 2.0 * rng.random::<f64>() - 1.0;
-            let v: f64 = 2.0 * rng.random::<f64>() - 1.0;
-            let s = u * u + v * v;
-            if s > 0.0 && s < 1.0 {
-                return u * (-2.0 * s.ln() / s).sqrt();
-            }
-        }
     }
 }

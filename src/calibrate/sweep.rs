@@ -9,10 +9,10 @@
 //! `--merge` gives the same tables as one run straight through.
 
 use super::analysis::{AnalysisOptions, RunAnalysis, analyse_run};
+use super::error::{CalibrateError, Result};
 use super::homogeneous::Verdict;
 use super::runner::{SceneRunner, SceneSpec};
 use super::timeseries::Timeseries;
-use anyhow::Context;
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -76,14 +76,22 @@ pub struct SweepReport {
     pub reused: usize,
 }
 
-fn open_lock(dir: &Path) -> anyhow::Result<std::fs::File> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+fn open_lock(dir: &Path) -> Result<std::fs::File> {
+    let err = |action: &'static str| {
+        let path = dir.to_path_buf();
+        move |error| CalibrateError::Dir {
+            action,
+            path,
+            error,
+        }
+    };
+    std::fs::create_dir_all(dir).map_err(err("creating"))?;
     std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .write(true)
         .open(dir.join(SCENE_LOCK))
-        .with_context(|| format!("creating the lock of {}", dir.display()))
+        .map_err(err("creating the lock of"))
 }
 
 /// Run every unfinished scene of `scenes` with `runner` into `runs`, marking each as
@@ -98,22 +106,31 @@ pub fn run_scenes(
     runner: &dyn SceneRunner,
     runs: &Path,
     progress: &mut dyn FnMut(usize, usize, &SceneSpec, bool),
-) -> anyhow::Result<SweepReport> {
+) -> Result<SweepReport> {
     let mut rep = SweepReport::default();
     let mut put_off = Vec::new();
     let mut k = 0;
-    let mut one = |s: &SceneSpec, rep: &mut SweepReport, k: &mut usize| -> anyhow::Result<()> {
+    let mut one = |s: &SceneSpec, rep: &mut SweepReport, k: &mut usize| -> Result<()> {
         let reused = is_done(s, runs);
         if reused {
             rep.reused += 1;
         } else {
             let dir = runs.join(s.dir_name());
-            runner
-                .run(s, &dir)
-                .with_context(|| format!("scene {}", s.dir_name()))?;
-            Timeseries::read(&dir.join("timeseries.csv"))
-                .with_context(|| format!("scene {}: the runner's output", s.dir_name()))?;
-            let m = marker_of(s, &dir).context("the runner wrote no timeseries.csv")?;
+            runner.run(s, &dir).map_err(|error| CalibrateError::Scene {
+                scene: s.dir_name(),
+                error,
+            })?;
+            Timeseries::read(&dir.join("timeseries.csv")).map_err(|error| {
+                CalibrateError::RunnerOutput {
+                    scene: s.dir_name(),
+                    error,
+                }
+            })?;
+            let m = marker_of(s, &dir).ok_or_else(|| CalibrateError::Dir {
+                action: "reading the time series in",
+                path: dir.clone(),
+                error: std::io::Error::other("the runner wrote no timeseries.csv"),
+            })?;
             crate::io::write_atomic(
                 &dir.join(DONE_MARKER),
                 serde_json::to_string(&m)?.as_bytes(),
@@ -129,14 +146,21 @@ pub fn run_scenes(
         match lock.try_lock() {
             Ok(()) => one(s, &mut rep, &mut k)?,
             Err(std::fs::TryLockError::WouldBlock) => put_off.push((s, lock)),
-            Err(std::fs::TryLockError::Error(e)) => {
-                return Err(e).with_context(|| format!("locking scene {}", s.dir_name()));
+            Err(std::fs::TryLockError::Error(error)) => {
+                return Err(CalibrateError::Dir {
+                    action: "locking",
+                    path: runs.join(s.dir_name()),
+                    error,
+                });
             }
         }
     }
     for (s, lock) in put_off {
-        lock.lock()
-            .with_context(|| format!("waiting for scene {}", s.dir_name()))?;
+        lock.lock().map_err(|error| CalibrateError::Dir {
+            action: "waiting for the lock of",
+            path: runs.join(s.dir_name()),
+            error,
+        })?;
         one(s, &mut rep, &mut k)?;
     }
     Ok(rep)
@@ -175,20 +199,15 @@ pub fn verdict(dir: &Path) -> Verdict {
 
 /// Read and analyse every run of `scenes` (in parallel; the result keeps their order).
 /// Errors, naming how many and the first, when runs are missing.
-pub fn load_runs(
-    scenes: &[SceneSpec],
-    runs: &Path,
-    o: &AnalysisOptions,
-) -> anyhow::Result<Vec<LoadedRun>> {
+pub fn load_runs(scenes: &[SceneSpec], runs: &Path, o: &AnalysisOptions) -> Result<Vec<LoadedRun>> {
     let missing: Vec<&SceneSpec> = scenes.iter().filter(|s| !is_done(s, runs)).collect();
     if let Some(first) = missing.first() {
-        anyhow::bail!(
-            "{} of {} scenes have not finished in {} (first: {}); run `haff calibrate` or the missing shards first",
-            missing.len(),
-            scenes.len(),
-            runs.display(),
-            first.dir_name()
-        );
+        return Err(CalibrateError::Unfinished {
+            missing: missing.len(),
+            total: scenes.len(),
+            runs: runs.to_path_buf(),
+            first: first.dir_name(),
+        });
     }
     scenes
         .par_iter()

@@ -6,7 +6,7 @@
 //! `T_S` is empty (or NaN) without spheres. An optional column whose name starts with
 //! `homogeneous` (`1`/`0`, `true`/`false`) flags the rows where the simulator still
 //! judged the gas homogeneous. Units: time in `d √(m/T(0))`, temperatures in `T(0)`
-//! (THEORY.md §2, `crate::units`).
+//! (theory notes [§2](crate::theory::notes::conventions), `crate::units`).
 
 use crate::error::{HaffError, Result};
 use crate::table::{Table, base_name, cell};
@@ -31,7 +31,7 @@ pub struct Timeseries {
     pub homogeneous: Option<Vec<bool>>,
 }
 
-/// The temperature ratios whose plateaus the calibration reports (THEORY.md §2, §7).
+/// The temperature ratios whose plateaus the calibration reports (theory notes [§2](crate::theory::notes::conventions), [§7](crate::theory::notes::simulation)).
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
 )]
@@ -66,7 +66,7 @@ impl Ratio {
         }
     }
 
-    /// Equipartition value (THEORY.md §2): 1, 2/3, `1/((1−β) + 5β/3)` (Eq. 14).
+    /// Equipartition value (theory notes [§2](crate::theory::notes::conventions)): 1, 2/3, `1/((1−β) + 5β/3)` (Eq. 14).
     pub fn equipartition(self, beta: f64) -> f64 {
         match self {
             Ratio::TrOverTs => 1.0,
@@ -115,11 +115,10 @@ impl Timeseries {
                 .columns
                 .iter()
                 .position(|c| base_name(c) == name)
-                .ok_or_else(|| {
-                    HaffError::Numerical(format!(
-                        "timeseries.csv has no column '{name}' (columns: {})",
-                        table.columns.join(", ")
-                    ))
+                .ok_or_else(|| HaffError::MissingColumn {
+                    table: "timeseries.csv",
+                    column: name.to_string(),
+                    columns: table.columns.clone(),
                 })?;
             Ok(table
                 .rows
@@ -155,14 +154,16 @@ impl Timeseries {
             homogeneous,
         };
         if ts.time.iter().any(|t| !t.is_finite()) || ts.t.iter().any(|t| !t.is_finite()) {
-            return Err(HaffError::Numerical(
-                "timeseries.csv: every row needs a finite time and T".into(),
-            ));
+            return Err(HaffError::BadRows {
+                table: "timeseries.csv",
+                rule: "every row needs a finite time and T",
+            });
         }
         if ts.time.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(HaffError::Numerical(
-                "timeseries.csv: time must increase from row to row".into(),
-            ));
+            return Err(HaffError::BadRows {
+                table: "timeseries.csv",
+                rule: "time must increase from row to row",
+            });
         }
         Ok(ts)
     }
@@ -173,8 +174,10 @@ impl Timeseries {
             context: format!("reading {}", path.display()),
             source,
         })?;
-        Timeseries::parse(&text)
-            .map_err(|e| HaffError::Numerical(format!("{}: {e}", path.display())))
+        Timeseries::parse(&text).map_err(|e| HaffError::InFile {
+            path: path.to_path_buf(),
+            error: Box::new(e),
+        })
     }
 
     /// The history as CSV in the DEM's column format (units in brackets; NaN → empty).

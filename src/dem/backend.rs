@@ -129,20 +129,20 @@ impl Backend for crate::dem::gpu::GpuSystem {
         Ok(())
     }
     fn sums(&mut self) -> Result<Sums> {
-        Ok(crate::dem::gpu::GpuSystem::sums(self))
+        Ok(crate::dem::gpu::GpuSystem::sums(self)?)
     }
     fn rescale(&mut self, c: f64) -> Result<()> {
         crate::dem::gpu::GpuSystem::rescale(self, c);
         Ok(())
     }
     fn state(&mut self) -> Result<State> {
-        Ok(self.download())
+        Ok(self.download()?)
     }
     fn collisions(&self) -> Option<u64> {
         Some(crate::dem::gpu::GpuSystem::collisions(self))
     }
     fn take_peak_overlap(&mut self) -> Option<f64> {
-        Some(crate::dem::gpu::GpuSystem::take_peak_overlap(self))
+        crate::dem::gpu::GpuSystem::take_peak_overlap(self).ok()
     }
     fn energy_round_off(&self) -> f64 {
         f32_sum_round_off()

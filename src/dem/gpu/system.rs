@@ -274,13 +274,13 @@ impl GpuSystem {
     /// particles, partials added here in f64 in workgroup order). Also harvests the
     /// health counters: contacts begun into [`Self::collisions`], the peak overlap into
     /// [`Self::take_peak_overlap`].
-    pub fn sums(&mut self) -> Sums {
+    pub fn sums(&mut self) -> Result<Sums, GpuError> {
         self.run_kernels(&[Kernel::Sums]);
-        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS);
+        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS)?;
         let (s, h) = sums_from_partials(&partials);
         self.collisions += h.begun;
         self.peak_overlap = self.peak_overlap.max(h.peak_overlap);
-        s
+        Ok(s)
     }
 
     /// Contacts that began so far (pairs in contact at a force evaluation and not at the
@@ -292,11 +292,11 @@ impl GpuSystem {
 
     /// Largest overlap (units of `d`) at any force evaluation since the last call, the
     /// forces kernel's per-particle running maximum reduced by `sums` (which this runs).
-    pub fn take_peak_overlap(&mut self) -> f64 {
-        let now = self.sums().max_overlap;
+    pub fn take_peak_overlap(&mut self) -> Result<f64, GpuError> {
+        let now = self.sums()?.max_overlap;
         let p = self.peak_overlap.max(now);
         self.peak_overlap = 0.0;
-        p
+        Ok(p)
     }
 
     /// Multiplies every `v` and `ω` by `c` on the GPU. The stored forces are left as they
@@ -309,20 +309,20 @@ impl GpuSystem {
     }
 
     /// The current state in f64 (centres `hi + lo`).
-    pub fn download(&mut self) -> State {
+    pub fn download(&mut self) -> Result<State, GpuError> {
         let nr = self.params.n_rods as usize;
-        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS);
-        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA);
+        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS)?;
+        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA)?;
         axis.truncate(nr);
         omega.truncate(nr);
-        FlatState {
+        Ok(FlatState {
             n_spheres: self.n_spheres,
-            pos: self.read(slot::POS),
-            vel: self.read(slot::VEL),
+            pos: self.read(slot::POS)?,
+            vel: self.read(slot::VEL)?,
             axis,
             omega,
         }
-        .to_state(self.box_len)
+        .to_state(self.box_len))
     }
 
     /// Replaces the state (same `N_S` and `N_R` as at construction; panics otherwise, a
@@ -396,23 +396,23 @@ impl GpuSystem {
     }
 
     /// Host copies of every storage buffer (for the parity tests).
-    pub fn buffers(&mut self) -> Buffers {
-        Buffers {
-            pos: self.read(slot::POS),
-            vel: self.read(slot::VEL),
-            force: self.read(slot::FORCE),
-            axis: self.read(slot::AXIS),
-            omega: self.read(slot::OMEGA),
-            torque: self.read(slot::TORQUE),
-            contact_count: self.read(slot::CONTACT_COUNT),
-            cell_counter: self.read(slot::CELL_COUNT),
-            cell_start: self.read(slot::CELL_START),
-            cell_particles: self.read(slot::CELL_PARTICLES),
-            particle_cell: self.read(slot::PARTICLE_CELL),
-            partials: self.read(slot::PARTIALS),
-            block_sums: self.read(slot::BLOCK_SUMS),
-            health: self.read(slot::HEALTH),
-        }
+    pub fn buffers(&mut self) -> Result<Buffers, GpuError> {
+        Ok(Buffers {
+            pos: self.read(slot::POS)?,
+            vel: self.read(slot::VEL)?,
+            force: self.read(slot::FORCE)?,
+            axis: self.read(slot::AXIS)?,
+            omega: self.read(slot::OMEGA)?,
+            torque: self.read(slot::TORQUE)?,
+            contact_count: self.read(slot::CONTACT_COUNT)?,
+            cell_counter: self.read(slot::CELL_COUNT)?,
+            cell_start: self.read(slot::CELL_START)?,
+            cell_particles: self.read(slot::CELL_PARTICLES)?,
+            particle_cell: self.read(slot::PARTICLE_CELL)?,
+            partials: self.read(slot::PARTIALS)?,
+            block_sums: self.read(slot::BLOCK_SUMS)?,
+            health: self.read(slot::HEALTH)?,
+        })
     }
 
     /// Overwrites every storage buffer with `b` (same sizes as [`GpuSystem::buffers`]
@@ -453,8 +453,9 @@ impl GpuSystem {
             .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    /// Copies storage buffer `s` back to the host.
-    fn read<T: Pod>(&self, s: usize) -> Vec<T> {
+    /// Copies storage buffer `s` back to the host ([`GpuError::Readback`] when the
+    /// staging buffer cannot be mapped, e.g. after a lost device).
+    fn read<T: Pod>(&self, s: usize) -> Result<Vec<T>, GpuError> {
         let src = &self.buffers.storage[s];
         let size = src.size();
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -478,19 +479,18 @@ impl GpuSystem {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
         match rx.recv() {
             Ok(Ok(())) => {}
-            other => panic!(
-                "{}",
-                GpuError::Readback(format!("mapping failed: {other:?}"))
-            ),
+            other => {
+                return Err(GpuError::Readback(format!("mapping failed: {other:?}")));
+            }
         }
         let out = {
             let view = slice
                 .get_mapped_range()
-                .expect("mapped range of a mapped buffer");
+                .map_err(|e| GpuError::Readback(format!("mapped range: {e:?}")))?;
             bytemuck::cast_slice::<u8, T>(&view).to_vec()
         };
         staging.unmap();
-        out
+        Ok(out)
     }
 }
 
