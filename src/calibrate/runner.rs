@@ -68,6 +68,15 @@ pub trait SceneRunner: Sync {
     fn name(&self) -> String;
 }
 
+/// The flag a SIGINT or SIGTERM of the sweep sets (`haff calibrate` registers it): the
+/// running `haff dem` child is sent SIGTERM, writes its checkpoint and stops, and the
+/// sweep stops after it (a later `haff calibrate` resumes).
+pub fn stop_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    static FLAG: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
+        std::sync::OnceLock::new();
+    FLAG.get_or_init(Default::default).clone()
+}
+
 /// The real DEM: spawns `<exe> dem --n N --beta B --xi X --alpha A --eta E --seed S
 /// --until-temperature T --damping D --out DIR --quiet [--resume]` (issue 3's command
 /// line), `--resume` when `DIR` holds the DEM's `checkpoint.json` of an unfinished run. A
@@ -137,14 +146,53 @@ impl ProcessRunner {
 impl SceneRunner for ProcessRunner {
     fn run(&self, scene: &SceneSpec, dir: &Path) -> std::result::Result<(), RunnerError> {
         let resume = dir.join("checkpoint.json").is_file();
-        let out = std::process::Command::new(&self.exe)
+        let mut child = std::process::Command::new(&self.exe)
             .args(self.args(scene, dir, resume))
             .stdin(std::process::Stdio::null())
-            .output()
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
             .map_err(|error| CalibrateError::StartDem {
                 exe: self.exe.clone(),
                 error,
             })?;
+        let mut pipe = child.stderr.take();
+        let reader = std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(p) = pipe.as_mut() {
+                let _ = std::io::Read::read_to_end(p, &mut buf);
+            }
+            buf
+        });
+        // Forward a SIGINT/SIGTERM of the sweep to the child as SIGTERM (it writes a
+        // checkpoint and stops), then wait for it.
+        let stop = stop_flag();
+        let mut forwarded = false;
+        let status = loop {
+            match child.try_wait() {
+                Ok(Some(st)) => break st,
+                Ok(None) => {}
+                Err(error) => {
+                    return Err(CalibrateError::StartDem {
+                        exe: self.exe.clone(),
+                        error,
+                    }
+                    .into());
+                }
+            }
+            if !forwarded && stop.load(std::sync::atomic::Ordering::Relaxed) {
+                forwarded = true;
+                let _ = std::process::Command::new("kill")
+                    .args(["-TERM", &child.id().to_string()])
+                    .status();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let out = std::process::Output {
+            status,
+            stdout: Vec::new(),
+            stderr: reader.join().unwrap_or_default(),
+        };
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
             let line = err

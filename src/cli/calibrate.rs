@@ -172,6 +172,13 @@ pub fn check_dem_scenes(scenes: &[crate::calibrate::runner::SceneSpec]) -> Resul
 /// Run `haff calibrate`.
 pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let g = grid(&a)?;
+    // SIGINT/SIGTERM: forwarded to the running `haff dem` (see `runner::stop_flag`); a
+    // second one ends the sweep at once.
+    let stop = crate::calibrate::runner::stop_flag();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+    }
     let runner: Box<dyn SceneRunner> = match a.runner {
         RunnerChoice::Dem => {
             let mut r = ProcessRunner::current()?;

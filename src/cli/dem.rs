@@ -263,7 +263,15 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    // SIGINT and SIGTERM: the run writes a checkpoint at its next check and stops
+    // (resume with --resume); a second SIGINT or SIGTERM ends the process at once.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone());
+        let _ = signal_hook::flag::register(sig, stop.clone());
+    }
     let mut on_event = |e: Event| match e {
+        Event::Progress { .. } if stop.load(std::sync::atomic::Ordering::Relaxed) => false,
         Event::Progress {
             time,
             temperature,

@@ -367,6 +367,10 @@ pub fn run(
             temperature: temps.t,
             fraction,
         }) {
+            // Interrupted (a signal): keep everything up to this step-call boundary, so
+            // a resume continues exactly from here.
+            write(&st, "interrupted", backend, started.elapsed().as_secs_f64())?;
+            save_checkpoint(backend, setup, &st)?;
             return Err(HaffError::Interrupted { time });
         }
     }
