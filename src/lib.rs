@@ -31,6 +31,7 @@ pub mod format;
 pub mod geometry;
 pub mod io;
 pub mod plot;
+pub mod provenance;
 pub mod random;
 pub mod resources;
 pub mod table;

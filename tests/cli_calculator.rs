@@ -2,6 +2,7 @@
 //! atomic table output.
 
 mod support;
+use support::one_message;
 
 use support::haff;
 
@@ -144,7 +145,7 @@ fn bad_input_gives_one_line_naming_the_flag_and_exit_2() {
         let out = haff(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+        assert!(one_message(&stderr), "{args:?}: {stderr}");
         assert!(stderr.contains(flag), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"));
         assert!(out.stdout.is_empty());

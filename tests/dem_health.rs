@@ -69,7 +69,10 @@ fn too_fast_a_collision_stops(backend: &str) {
         json["status"]
     );
     let csv = std::fs::read_to_string(dir.path().join("timeseries.csv")).unwrap();
-    assert!(csv.lines().count() >= 2, "the t = 0 row is kept");
+    assert!(
+        csv.lines().filter(|l| !l.starts_with('#')).count() >= 2,
+        "the t = 0 row is kept"
+    );
     // At the check that stopped the run the offending contact was already over: the
     // overlap of the current state is healthy, so only the running peak caught it.
     let bound = OVERLAP_STOP_FACTOR * sc.overlap_tol * 2.0 * m.rod_radius.min(0.5);

@@ -166,8 +166,8 @@ pub fn to_csv(rows: &[Row], budget: f64) -> String {
         "rel_variance_per_sample",
     ]);
     t.comment(format!(
-        "haff {} — speed against error of the calculator's evaluators",
-        env!("CARGO_PKG_VERSION")
+        "{} — speed against error of the calculator's evaluators",
+        crate::provenance::program()
     ))
     .comment(format!(
         "units: {UNITS_STATEMENT}; seconds of wall time per evaluation on {} rayon threads",

@@ -141,8 +141,8 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
     let mut table = Table::new(COLUMNS);
     table
         .comment(format!(
-            "haff {} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
-            env!("CARGO_PKG_VERSION")
+            "{} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
+            crate::provenance::program()
         ))
         .comment(format!(
             "xi = {}, beta = {}, alpha = {}, density n = {} d^-3",

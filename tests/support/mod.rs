@@ -69,3 +69,17 @@ impl Mean {
         (scale * m, scale * (var / self.n).sqrt())
     }
 }
+
+/// A bad-input message: its first line names the problem (flag and allowed range); what
+/// follows, if anything, is only clap's usage context (issue 12 keeps clap's full text).
+pub fn one_message(err: &str) -> bool {
+    let mut lines = err.trim_end().lines();
+    let first = lines.next().unwrap_or("");
+    (first.starts_with("error: ") || first.starts_with("Error: "))
+        && lines.all(|l| {
+            l.trim().is_empty()
+                || l.starts_with("  ")
+                || l.starts_with("Usage:")
+                || l.starts_with("For more information")
+        })
+}
