@@ -33,6 +33,7 @@ pub mod io;
 pub mod plot;
 pub mod provenance;
 pub mod random;
+pub mod resources;
 pub mod table;
 pub mod theory;
 pub mod units;

@@ -70,9 +70,11 @@ fn an_event_run_writes_the_same_outputs() {
     let (code, err) = haff(&args);
     assert_eq!(code, 0, "{err}");
     let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
-    let header = ts.lines().next().unwrap();
+    // Provenance lines start with `#`; the header is the first other line.
+    let mut data = ts.lines().filter(|l| !l.starts_with('#'));
+    let header = data.next().unwrap();
     assert_eq!(header.split(',').count(), haff::dem::observe::COLUMNS.len());
-    let rows = ts.lines().count() - 1;
+    let rows = data.count();
     assert!(rows >= 3, "{ts}");
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();

@@ -89,7 +89,18 @@ pub fn command() -> clap::Command {
     use clap::CommandFactory;
     let after = after_help();
     Cli::command().mut_subcommands(|s| {
+        // Every option that takes a value accepts one that starts with `-` (so `--xi
+        // -inf` and `--shard -1/2` reach their value parsers and get the one-line range
+        // message instead of "unexpected argument").
         let s = s.allow_negative_numbers(true).after_help(after.clone());
+        let ids: Vec<String> = s
+            .get_arguments()
+            .filter(|a| a.get_long().is_some() && a.get_action().takes_values())
+            .map(|a| a.get_id().to_string())
+            .collect();
+        let s = ids
+            .iter()
+            .fold(s, |s, id| s.mut_arg(id, |a| a.allow_hyphen_values(true)));
         if s.get_name() == "dem" {
             dem::show_scene_defaults(s)
         } else {
@@ -217,7 +228,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
                 _ => None,
             });
     match haff {
-        Some(crate::HaffError::OutOfRange { .. }) => 2,
+        Some(crate::HaffError::OutOfRange { .. }) | Some(crate::HaffError::Input { .. }) => 2,
         _ => 1,
     }
 }
@@ -272,10 +283,36 @@ pub mod parse {
 
     /// An integer `>= 1` (sample counts, grid points).
     pub fn count(s: &str) -> Result<u64, String> {
-        match s.trim().parse::<u64>() {
+        let t = s.trim();
+        match t.parse::<u64>() {
             Ok(n) if n >= 1 => Ok(n),
-            _ => Err(format!("'{s}' is out of range: must be an integer >= 1")),
+            Ok(_) => Err(format!("'{s}' is out of range: must be an integer >= 1")),
+            Err(_) => match t.parse::<f64>() {
+                Ok(x) if x.is_finite() && x.fract() == 0.0 && x >= 1.0 && x < 1.8e19 => Err(
+                    format!("'{s}' is not an integer: write it out in digits ({x:.0})"),
+                ),
+                Ok(x) if x.is_finite() && x < 1.0 => {
+                    Err(format!("'{s}' is out of range: must be an integer >= 1"))
+                }
+                Ok(x) if x.is_finite() && x.fract() == 0.0 => Err(format!(
+                    "'{s}' is out of range: must be an integer >= 1 and < 2^64"
+                )),
+                _ => Err(format!("'{s}' is not an integer (>= 1)")),
+            },
         }
+    }
+
+    /// A sample count `>= 2`: a standard error needs at least two samples.
+    pub fn samples(s: &str) -> Result<u64, String> {
+        count(s).and_then(|n| {
+            if n >= 2 {
+                Ok(n)
+            } else {
+                Err(format!(
+                    "'{s}' is out of range: must be an integer >= 2 (an error bar needs two samples)"
+                ))
+            }
+        })
     }
 
     fn finite(s: &str) -> Result<f64, String> {

@@ -121,6 +121,8 @@ pub struct SoftEngine<'a> {
     pub overlap_tol: f64,
     /// Number of spheres and rods.
     pub counts: (usize, usize),
+    /// Contacts begun by the previous health check (`None` before the first one).
+    pub collisions_prev: Option<u64>,
 }
 
 impl SoftEngine<'_> {
@@ -201,14 +203,26 @@ impl Engine for SoftEngine<'_> {
         }
         if self.model.alpha < 1.0 {
             // Kinetic energy may grow only by the elastic energy stored in the contacts of
-            // the previous check, ≤ contacts · k δ_max²/2, plus round-off.
+            // the previous check, ≤ contacts · k δ_max²/2, plus the round-off of the two
+            // temperatures compared (f64 on the CPU, f32 sums on the GPU:
+            // `Backend::energy_round_off`).
             let t_prev = f64::from_bits(mem.t_prev);
             let (ns, nr) = self.counts;
             let stored = mem.contacts_prev as f64
                 * self.model.stiffness
                 * f64::from_bits(mem.overlap_prev).powi(2)
                 / (ns + nr) as f64;
-            if t > t_prev + stored / (c * c) + 1e-9 * t_prev {
+            // Each contact that began since the last check may have gained the work error
+            // of its overlaps, ≤ 2 k e_δ δ_stop (`Backend::overlap_round_off`), i.e.
+            // 2/(3N) of that in T (T = 2/3 of the kinetic energy per particle or less).
+            let coll = self.backend.collisions().unwrap_or(0);
+            let prev = self.collisions_prev.unwrap_or(coll);
+            let begun = coll.saturating_sub(prev) + mem.contacts_prev;
+            self.collisions_prev = Some(coll);
+            let work = 2.0 * self.model.stiffness * self.backend.overlap_round_off() * bound;
+            let contact_round_off = begun as f64 * work * 2.0 / (3.0 * (ns + nr) as f64);
+            let round_off = self.backend.energy_round_off() * t_prev.max(t);
+            if t > t_prev + (stored + contact_round_off) / (c * c) + round_off {
                 return Err(format!(
                     "the energy grew at alpha < 1 (T from {t_prev:.9e} to {t:.9e})"
                 ));
@@ -229,7 +243,8 @@ impl Engine for SoftEngine<'_> {
             "model": self.model,
             "health": {
                 "overlap_stop [d]": self.overlap_bound(),
-                "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check (alpha < 1)",
+                "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check plus the round-off of the two temperatures (alpha < 1)",
+                "energy_round_off [relative]": self.backend.energy_round_off(),
             },
             "backend_work": self.backend.work_report(),
         });
