@@ -119,8 +119,9 @@ pub fn run(a: GammaArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Double the sample count until the relative standard error of Γ̃ is at most `tol`.
-fn adaptive_sampling(
+/// Double the sample count until the relative standard error of Γ̃ is at most `tol`
+/// (from 4096 points per bracket up to 2³⁰); also the Python package's `method="sampling"`.
+pub fn adaptive_sampling(
     rod: &Rod,
     beta: f64,
     temps: &Temperatures,

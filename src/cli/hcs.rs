@@ -235,7 +235,8 @@ fn method_statement(opts: HcsOptions) -> String {
     )
 }
 
-fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value {
+/// The `--json` object of one cooling state (also what the Python package's `haff.hcs` returns).
+pub fn json(st: &CoolingState, opts: HcsOptions, seconds: f64) -> serde_json::Value {
     serde_json::json!({
         "xi": st.xi, "beta": st.beta, "alpha": st.alpha,
         "t_r_over_t_s": st.t_r_over_t_s, "t_r_over_t_s_err": st.t_r_over_t_s_err,

@@ -1,0 +1,305 @@
+"""Running the DEM simulator from Python.
+
+:func:`run_dem` runs ``haff dem`` -- the command line compiled into this package, started
+as ``python -m haff dem`` -- in a child process, shows a progress bar while it runs, and
+returns :func:`haff.read_run` of its output directory.
+
+Why a child process rather than a call into the driver: the command line is the one
+home of everything around the driver (scene defaults and merging, the backend choice,
+resuming from a checkpoint, the engine, the run's files), so the Python route gets all
+of it, with the same messages, without a second copy; a long run does not hold the
+notebook's interpreter (its rayon pool and GPU device live and die with the child); and
+an interruption is the one the CLI already survives. The child is killed on
+``KeyboardInterrupt``; ``timeseries.csv``, ``run.json`` and ``checkpoint.json`` are written
+atomically at every output and every 30 s, so the files stay whole and
+``run_dem(out=..., resume=True)`` continues the run bit for bit (CPU backend) from the
+last checkpoint. The cost is a progress bar that moves at each output (read from the
+run's files) rather than at every 5000 steps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
+
+from . import _haff
+from .io import read_run
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def engines() -> tuple:
+    """The DEM engines this build of haff runs: ``("soft",)`` (the soft-sphere
+    time-stepping engine), plus ``"event"`` (event-driven) once ``haff dem`` has
+    ``--engine``."""
+    return ("soft", "event") if "engine" in _haff.dem_flags() else ("soft",)
+
+
+def _toml_value(key: str, v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int) or (hasattr(v, "dtype") and getattr(v.dtype, "kind", "") in "iu"):
+        return str(int(v))
+    if isinstance(v, float) or (hasattr(v, "dtype") and getattr(v.dtype, "kind", "") == "f"):
+        x = float(v)
+        if math.isnan(x):
+            return "nan"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return repr(x)
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    raise ValueError(f"invalid value {v!r} for --scene key {key}: must be a number, a boolean or a string")
+
+
+def scene_toml(scene: Mapping[str, Any]) -> str:
+    """A flat scene (key -> value, ``None`` = the default) as TOML text for ``haff dem
+    --scene``. Unknown keys are rejected by the simulator, by name."""
+    return "".join(f"{k} = {_toml_value(k, v)}\n" for k, v in scene.items() if v is not None)
+
+
+def _load_scene(scene: Union[None, PathLike, Mapping[str, Any]]) -> dict:
+    if scene is None:
+        return {}
+    if isinstance(scene, Mapping):
+        return dict(scene)
+    import tomllib
+
+    p = Path(scene)
+    try:
+        with p.open("rb") as f:
+            return tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"invalid value {str(p)!r} for --scene: {e}") from None
+
+
+def _progress_fraction(scene: Mapping[str, Any], time_: float, t: float, tau: float) -> float:
+    """The driver's estimate of the fraction done (``src/dem/run.rs``, ``progress_fraction``)."""
+    f = 0.0
+    if scene.get("until_time"):
+        f = max(f, time_ / scene["until_time"])
+    if scene.get("until_tau") and math.isfinite(tau):
+        f = max(f, tau / scene["until_tau"])
+    if scene.get("until_temperature") and t > 0:
+        f = max(f, math.log(t) / math.log(scene["until_temperature"]))
+    return min(max(f, 0.0), 1.0)
+
+
+def _last_row(path: Path):
+    """``(time, T, tau)`` of the last row of ``timeseries.csv``, or None."""
+    try:
+        lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln and not ln.startswith("#")]
+    except OSError:
+        return None
+    if len(lines) < 2:
+        return None
+    head = [c.split("[")[0].strip() for c in lines[0].split(",")]
+    row = lines[-1].split(",")
+
+    def get(name):
+        try:
+            s = row[head.index(name)]
+            return float(s) if s else math.nan
+        except (ValueError, IndexError):
+            return math.nan
+
+    return get("time"), get("T"), get("tau")
+
+
+class _Bar:
+    """tqdm when it is installed, else one line on stderr redrawn at most once a second."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.tqdm = None
+        self.last = 0.0
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            return
+        self.tqdm = tqdm(total=100.0, desc="haff dem", unit="%", bar_format="{l_bar}{bar}| {n:.1f}% [{elapsed}<{remaining}] {postfix}")
+
+    def update(self, percent: float, note: str):
+        if not self.enabled:
+            return
+        if self.tqdm is not None:
+            self.tqdm.n = percent
+            self.tqdm.set_postfix_str(note, refresh=False)
+            self.tqdm.refresh()
+        elif time.monotonic() - self.last > 1.0:
+            self.last = time.monotonic()
+            sys.stderr.write(f"\rhaff dem: {percent:5.1f} %  {note}   ")
+            sys.stderr.flush()
+
+    def write(self, line: str):
+        if self.tqdm is not None:
+            self.tqdm.write(line, file=sys.stderr)
+        else:
+            sys.stderr.write(("\n" if self.enabled and self.last else "") + line + "\n")
+            self.last = 0.0
+
+    def close(self):
+        if self.tqdm is not None:
+            self.tqdm.close()
+        elif self.enabled and self.last:
+            sys.stderr.write("\n")
+
+
+def run_dem(
+    scene: Union[None, PathLike, Mapping[str, Any]] = None,
+    *,
+    out: PathLike,
+    engine: str = "soft",
+    resume: bool = False,
+    progress: bool = True,
+    echo: bool = True,
+    **keys: Any,
+) -> "pd.DataFrame":
+    """Run the DEM simulator of a freely cooling sphere-rod gas and read its output.
+
+    Parameters
+    ----------
+    scene : a scene file (TOML path), a dict of scene keys, or None (the defaults).
+    out : output directory (``timeseries.csv``, ``run.json``, ``checkpoint.json``,
+        ``scene.toml``, ``snapshots/``).
+    engine : ``"soft"`` (soft-sphere time stepping, the default) or ``"event"``
+        (event-driven), passed to ``haff dem --engine``; ``ValueError`` if this build
+        has no such engine (see :func:`engines`).
+    resume : continue the run in ``out`` from its last checkpoint (the scene, if given,
+        must be the checkpoint's).
+    progress : show a progress bar (tqdm if installed).
+    echo : relay the simulator's messages (backend choice, the gas leaving the
+        homogeneous state, the summary) to stderr.
+    **keys : scene keys, overriding ``scene``: ``n``, ``beta``, ``xi``, ``alpha``, ``eta``
+        (packing fraction), ``seed``, ``overlap_tol``, ``steps_per_contact``,
+        ``until_time`` (``d sqrt(m/T0)``), ``until_tau``, ``until_temperature`` (``T/T(0)``),
+        ``outputs_per_decade``, ``first_output``, ``output_interval``, ``backend``
+        (``"auto"``, ``"cpu"``, ``"gpu"``), ``damping`` (``"contact-mass"``,
+        ``"reduced-mass"``), ``rescale``, ``skin`` (``d``), ``snapshot_every``.
+
+    Returns :func:`haff.read_run` of ``out``. Bad scene values raise ``ValueError`` with
+    the simulator's one-line message; a run stopped by its health checks raises
+    ``RuntimeError`` (its files are kept). ``KeyboardInterrupt`` stops the run: the
+    files and the last checkpoint (every output and every 30 s) are kept, and
+    ``run_dem(out=out, resume=True)`` continues it.
+    """
+    if engine not in ("soft", "event"):
+        raise ValueError(f"invalid value {engine!r} for --engine: must be 'soft' or 'event'")
+    has_engine = "engine" in _haff.dem_flags()
+    if engine == "event" and not has_engine:
+        raise ValueError(
+            "invalid value 'event' for --engine: this build of haff has no event-driven "
+            "engine (its `haff dem` has no --engine flag); use engine='soft'"
+        )
+    out = Path(out)
+    given = _load_scene(scene)
+    given.update(keys)
+    args = [sys.executable, "-m", "haff", "dem", "--out", str(out)]
+    out.mkdir(parents=True, exist_ok=True)
+    if given or not resume:
+        text = scene_toml(given)
+        scene_path = out / "scene.toml"
+        tmp = scene_path.with_suffix(".toml.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, scene_path)
+        args += ["--scene", str(scene_path)]
+    if resume:
+        args.append("--resume")
+    if has_engine:
+        args += ["--engine", engine]
+
+    bar = _Bar(progress)
+    lines: list = []
+
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        stdin=subprocess.DEVNULL,
+        text=True,
+        bufsize=1,
+        start_new_session=True,  # a terminal's Ctrl-C reaches us, and we stop the child
+    )
+
+    def relay():
+        assert proc.stdout is not None
+        for ln in proc.stdout:
+            ln = ln.rstrip("\n")
+            lines.append(ln)
+            if echo and not ln.startswith(("Error:", "error:")):
+                bar.write(ln)
+
+    reader = threading.Thread(target=relay, daemon=True)
+    reader.start()
+    run_json, ts = out / "run.json", out / "timeseries.csv"
+    run_scene: dict = {}
+    seen = None
+    try:
+        while proc.poll() is None:
+            time.sleep(0.2)
+            try:
+                stamp = ts.stat().st_mtime_ns
+            except OSError:
+                continue
+            if stamp == seen:
+                continue
+            seen = stamp
+            if not run_scene:
+                try:
+                    run_scene = json.loads(run_json.read_text(encoding="utf-8")).get("scene", {})
+                except (OSError, ValueError):
+                    pass
+            last = _last_row(ts)
+            if last is not None:
+                t_, temp, tau = last
+                frac = _progress_fraction(run_scene, t_, temp, tau)
+                bar.update(100.0 * frac, f"t = {t_:.4g} d sqrt(m/T0), T/T(0) = {temp:.4g}")
+    except KeyboardInterrupt:
+        _stop(proc)
+        reader.join(timeout=5)
+        bar.close()
+        ck = out / "checkpoint.json"
+        kept = f"its last checkpoint {ck} is kept" if ck.is_file() else "no checkpoint had been written yet"
+        sys.stderr.write(
+            f"haff.run_dem: interrupted; the run's files in {out} and {kept}; "
+            f"run_dem(out={str(out)!r}, resume=True) continues it\n"
+        )
+        raise
+    finally:
+        if proc.poll() is None:  # any other exit from the loop: never leave the child running
+            _stop(proc)
+    reader.join(timeout=5)
+    bar.close()
+    if proc.returncode != 0:
+        msg = next((ln for ln in reversed(lines) if ln.startswith(("Error:", "error:"))), None)
+        if msg is None:
+            msg = lines[-1] if lines else f"haff dem exited with status {proc.returncode}"
+        else:
+            msg = msg.split(":", 1)[1].strip()
+        raise (ValueError if proc.returncode == 2 else RuntimeError)(msg)
+    return read_run(out)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Stop the child (SIGINT: it dies at once, as the binary would; kill after 10 s)."""
+    try:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+    except ProcessLookupError:
+        pass

@@ -1,0 +1,329 @@
+"""The calculator: Gamma~ of Eq. (12), D_RR, D_RS, Gamma~_o of Eq. (15), the predicted
+homogeneous cooling state and the mean-field evolution (THEORY.md sections 5, 8).
+
+Every function calls the Rust library through ``haff._haff``; the numbers equal those of
+``haff gamma --json``, ``haff hcs --json`` and ``haff evolve`` to the last digit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+from typing import TYPE_CHECKING, Any, NamedTuple, Optional, Union
+
+import numpy as np
+
+from . import _haff
+
+if TYPE_CHECKING:  # pandas is imported when a DataFrame is built
+    import pandas as pd
+
+ArrayLike = Union[float, int, "np.ndarray", list, tuple]
+
+#: Largest value of the 64-bit unsigned options (``seed``, ``samples``).
+_U64_MAX = 2**64 - 1
+
+
+class Estimate(NamedTuple):
+    """A value and its error, in the units of the quantity (``d^2`` for Gamma~, D_RR,
+    D_RS, Gamma~_o). For quadrature the error is the rule's error estimate; for sampling
+    one standard error of the mean. Floats for scalar arguments, numpy arrays of the
+    broadcast shape otherwise."""
+
+    value: Any
+    error: Any
+
+
+def _uint(value: Any, flag: str, least: int) -> int:
+    """An integer option in ``[least, 2^64)``, checked with the CLI's wording."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"invalid value {value!r} for {flag}: must be an integer >= {least}")
+    v = int(value)
+    if not least <= v <= _U64_MAX:
+        raise ValueError(f"invalid value {v} for {flag}: must be an integer in [{least}, 2^64)")
+    return v
+
+
+def _evaluate(
+    quantity: str,
+    args: tuple,
+    method: str,
+    tol: Optional[float],
+    samples: Optional[int],
+    seed: int,
+    sampler: str,
+) -> Estimate:
+    arrays = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in args])
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a).reshape(-1) for a in arrays]
+    tol = None if tol is None else float(tol)
+    samples = None if samples is None else _uint(samples, "--samples", 1)
+    seed = _uint(seed, "--seed", 0)
+    value, error, met = _haff.evaluate(
+        quantity, *flat, str(method), tol, samples, seed, str(sampler)
+    )
+    if not met.all():
+        warnings.warn(
+            f"{int((~met).sum())} of {met.size} points: the sampler stopped at its sample "
+            "cap (2^30 points per bracket) before reaching tol",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    if shape == ():
+        return Estimate(float(value[0]), float(error[0]))
+    return Estimate(value.reshape(shape), error.reshape(shape))
+
+
+def gamma_tilde(
+    xi: ArrayLike,
+    beta: ArrayLike,
+    t_s: ArrayLike = 1.0,
+    t_r: ArrayLike = 1.0,
+    theta: ArrayLike = 2.0 / 3.0,
+    *,
+    method: str = "quadrature",
+    tol: Optional[float] = None,
+    samples: Optional[int] = None,
+    seed: int = 1,
+    sampler: str = "lattice",
+) -> Estimate:
+    """The cooling coefficient Gamma~ of Eq. (12), in ``d^2``, with its error.
+
+    ``Gamma = (1 - alpha^2) n^2 T^{3/2} Gamma~ / sqrt(m)``, so the cooling rate is
+    ``zeta = -d ln T/dt = (1 - alpha^2) Gamma~`` in units of ``n d^2 sqrt(T/m)``;
+    pure spheres give ``4 sqrt(pi)/3^{3/2} d^2``.
+
+    Parameters (numpy arrays broadcast against each other)
+    ----------
+    xi : rod aspect ratio ``(l + 2r)/(2r) >= 1`` (dimensionless).
+    beta : rod number fraction ``N_R/N`` in ``[0, 1]``.
+    t_s, t_r, theta : sphere and rod translational temperatures and the rod rotational
+        temperature, ``> 0``, any common unit (only their ratios enter); default
+        equipartition ``1, 1, 2/3``.
+    method : ``"quadrature"`` (deterministic nested double-exponential rules, the
+        reference), ``"sampling"`` (Monte Carlo over the excluded surfaces) or ``"auto"``
+        (sampling when ``samples`` is given), as ``haff gamma --method``.
+    tol : relative target: the quadrature tolerance (default ``1e-10``) or, for sampling
+        without ``samples``, the relative standard error at which the sampler stops
+        doubling its points (default ``1e-4``; a ``RuntimeWarning`` if the cap of 2^30
+        points per bracket comes first).
+    samples : points per bracket for sampling (``>= 1``).
+    seed : seed of the random streams (sampling); the same seed gives bit-identical
+        numbers whatever the thread count.
+    sampler : ``"lattice"`` (default), ``"importance"`` or ``"naive"``.
+
+    Returns
+    -------
+    Estimate(value, error) in ``d^2``: floats for scalar arguments, else arrays of the
+    broadcast shape. The points run in parallel (rayon) with the GIL released.
+    """
+    return _evaluate("gamma_tilde", (xi, beta, t_s, t_r, theta), method, tol, samples, seed, sampler)
+
+
+def _eq15(quantity: str, xi: ArrayLike, beta: ArrayLike, method, tol, samples, seed, sampler):
+    one = 1.0
+    return _evaluate(quantity, (xi, beta, one, one, 2.0 / 3.0), method, tol, samples, seed, sampler)
+
+
+def d_rr(
+    xi: ArrayLike,
+    *,
+    method: str = "quadrature",
+    tol: Optional[float] = None,
+    samples: Optional[int] = None,
+    seed: int = 1,
+    sampler: str = "lattice",
+) -> Estimate:
+    """``D_RR = <sqrt(1 + (m/2I) X)>_RR`` of Eq. (15), in ``d^2``, with its error.
+
+    ``xi >= 1`` (array-like, broadcast). Quadrature by default (relative tolerance ``tol``,
+    default ``1e-10``, as ``haff gamma``); ``method="sampling"`` needs ``samples``.
+    ``D_RR(1) = 4 pi d^2`` (the sphere-sphere bracket).
+    """
+    return _eq15("d_rr", xi, 0.0, method, tol, samples, seed, sampler)
+
+
+def d_rs(
+    xi: ArrayLike,
+    *,
+    method: str = "quadrature",
+    tol: Optional[float] = None,
+    samples: Optional[int] = None,
+    seed: int = 1,
+    sampler: str = "lattice",
+) -> Estimate:
+    """``D_RS = <sqrt(1 + (m/2I) a_1^2)>_RS`` of Eq. (15), in ``d^2``, with its error.
+
+    Closed form for quadrature (error: 4 ulp); ``method="sampling"`` needs ``samples``.
+    """
+    return _eq15("d_rs", xi, 0.0, method, tol, samples, seed, sampler)
+
+
+def gamma_o(
+    xi: ArrayLike,
+    beta: ArrayLike,
+    *,
+    method: str = "quadrature",
+    tol: Optional[float] = None,
+    samples: Optional[int] = None,
+    seed: int = 1,
+    sampler: str = "lattice",
+) -> Estimate:
+    """The equipartition cooling coefficient Gamma~_o of Eq. (15), in ``d^2``:
+
+    ``Gamma~_o = [beta^2 D_RR + 2 beta (1-beta) D_RS + (1-beta)^2 4 pi] / (sqrt(pi) (2 beta + 3)^{3/2})``.
+
+    ``xi >= 1``, ``beta`` in ``[0, 1]``, broadcast. Options as :func:`d_rr`.
+    """
+    return _eq15("gamma_o", xi, beta, method, tol, samples, seed, sampler)
+
+
+@dataclasses.dataclass(frozen=True)
+class CoolingState:
+    """The predicted homogeneous cooling state (THEORY.md section 8), the fields of
+    ``haff hcs --json``. Ratios are dimensionless; ``zeta`` (``= -d ln T/dt``) and the
+    relaxation rates are per ``n d^2 sqrt(T/m)``; ``gamma_tilde`` (Eq. 12 at the
+    predicted ratios) and ``gamma_tilde_o`` (Eq. 15) are in ``d^2``. Every ``*_err`` is
+    the error of the field before it. ``t_r_over_t_s``, ``t_s_over_t`` are None at
+    ``beta = 1`` (no spheres)."""
+
+    xi: float
+    beta: float
+    alpha: float
+    t_r_over_t_s: Optional[float]
+    t_r_over_t_s_err: Optional[float]
+    theta_over_t_r: float
+    theta_over_t_r_err: float
+    t_r_over_t: float
+    t_r_over_t_err: float
+    t_s_over_t: Optional[float]
+    theta_over_t: float
+    t_r_over_t_equipartition: float
+    zeta: float
+    zeta_err: float
+    gamma_tilde: float
+    gamma_tilde_err: float
+    gamma_tilde_o: float
+    gamma_tilde_o_err: float
+    gamma_tilde_over_gamma_o: float
+    gamma_tilde_over_gamma_o_err: float
+    relaxation_rates: list
+    relaxation_rates_imag: list
+    residual: float
+    starts: int
+    converged_starts: int
+    method: str
+    seconds: float
+    units: str
+    version: str
+    #: keys of the CLI's JSON that this version of the package does not name
+    extra: dict = dataclasses.field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        """The fields as a dict (``extra`` merged in), as ``haff hcs --json`` prints them."""
+        d = dataclasses.asdict(self)
+        d.update(d.pop("extra"))
+        return d
+
+
+def hcs(xi: float, beta: float, alpha: float, *, nodes: int = 32) -> CoolingState:
+    """The predicted homogeneous cooling state of the mixture, as ``haff hcs --json``.
+
+    Parameters
+    ----------
+    xi : aspect ratio ``> 1`` (at ``xi = 1`` the rotation decouples: no state).
+    beta : rod fraction in ``[0, 1]``.
+    alpha : normal restitution coefficient in ``[0, 1]``.
+    nodes : Gauss-Legendre points per direction of the node set, ``[4, 512]``.
+
+    Returns a :class:`CoolingState`: ``T_R/T_S``, ``theta/T_R``, ``T_R/T`` with their
+    errors, ``zeta``, the relaxation rates, and Gamma~/Gamma~_o at the predicted ratios.
+    """
+    text = _haff.hcs_json(float(xi), float(beta), float(alpha), _uint(nodes, "--nodes", 1))
+    d = json.loads(text)
+    names = {f.name for f in dataclasses.fields(CoolingState)} - {"extra"}
+    known = {k: d.pop(k) for k in list(d) if k in names}
+    missing = names - set(known)
+    for k in missing:  # a field the CLI no longer prints
+        known[k] = None
+    return CoolingState(**known, extra=d)
+
+
+#: Units of the columns of :func:`evolve` (and of a DEM run's ``timeseries.csv``).
+EVOLVE_UNITS = {
+    "time": "d sqrt(m/T0)",
+    "tau": "1",
+    "T": "T0",
+    "T_S": "T0",
+    "T_R": "T0",
+    "theta": "T0",
+}
+
+
+def evolve(
+    xi: float,
+    beta: float,
+    alpha: float,
+    *,
+    t_s0: Optional[float] = None,
+    t_r0: Optional[float] = None,
+    theta0: Optional[float] = None,
+    until_temperature: float = 0.01,
+    until_time: Optional[float] = None,
+    density: float = 1.0,
+    tol: float = 1e-10,
+    points_per_decade: int = 20,
+    nodes: int = 32,
+    max_steps: int = 200_000,
+) -> "pd.DataFrame":
+    """The mean-field evolution of ``T_S``, ``T_R``, ``theta`` in time, as ``haff evolve``.
+
+    Integrates the three rate equations (Dormand-Prince 5(4) in ``ln T_X``) from the
+    paper's start (equal energy per degree of freedom, ``T(0) = 1``) or from ``t_s0``,
+    ``t_r0``, ``theta0`` (any positive numbers; the output is normalised to ``T(0) = 1``),
+    until ``T/T(0) <= until_temperature`` (in ``(0, 1)``) or ``until_time`` (required at
+    ``alpha = 1``).
+
+    Returns a DataFrame with columns ``time`` (``d sqrt(m/T0)`` at number density
+    ``density``, in ``d^-3``), ``tau`` (``(1-alpha^2)/2 n Gamma~_o sqrt(T0/m) t``), ``T``,
+    ``T_S`` (NaN at ``beta = 1``), ``T_R``, ``theta`` (in ``T0 = T(0)``). ``attrs`` holds
+    ``units`` (per column), ``gamma_tilde_o`` (``d^2``), ``steps`` (accepted, rejected),
+    ``stopped`` and the arguments. A run that runs out of ``max_steps`` returns the rows
+    computed so far with a ``RuntimeWarning`` (the CLI exits 1 there).
+    """
+    import pandas as pd
+
+    def opt(v):
+        return None if v is None else float(v)
+
+    (cols, g_o, steps, stopped) = _haff.evolve(
+        float(xi),
+        float(beta),
+        float(alpha),
+        opt(t_s0),
+        opt(t_r0),
+        opt(theta0),
+        float(until_temperature),
+        opt(until_time),
+        float(density),
+        float(tol),
+        _uint(points_per_decade, "--points-per-decade", 1),
+        _uint(nodes, "--nodes", 1),
+        _uint(max_steps, "--max-steps", 1),
+    )
+    df = pd.DataFrame(dict(zip(EVOLVE_UNITS, cols)))
+    df.attrs.update(
+        units=dict(EVOLVE_UNITS),
+        gamma_tilde_o=g_o,
+        steps=tuple(steps),
+        stopped=stopped,
+        arguments=dict(
+            xi=xi, beta=beta, alpha=alpha, t_s0=t_s0, t_r0=t_r0, theta0=theta0,
+            until_temperature=until_temperature, until_time=until_time, density=density,
+            tol=tol, points_per_decade=points_per_decade, nodes=nodes, max_steps=max_steps,
+        ),
+    )
+    if stopped is not None:
+        warnings.warn(f"evolve stopped before its target ({stopped})", RuntimeWarning, stacklevel=2)
+    return df
