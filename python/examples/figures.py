@@ -32,6 +32,8 @@ def fig7(tables=TABLES):
     fit = haff.read_table(Path(tables) / "d_rs_fit.csv")
     fit = fit[fit["beta"].astype(str) == "all"]
     a_ss = fit["d_rs_fit"] / fit["d_rs_fit_over_a_ss"]  # <1>_SS = 4 pi d^2, from the table
+    xmax = max(4.2, fit["xi"].max() + 0.2)
+    d = d[d["xi"] <= xmax]  # the table runs to xi = 10; show the range of the DEM fits
     fig, ax = plt.subplots(figsize=(5.5, 4), constrained_layout=True)
     ax.plot(d["xi"], d["d_rr_over_a_ss"], color="C1", label="$D_{RR}$, mean field")
     ax.plot(d["xi"], d["d_rs_over_a_ss"], color="C0", label="$D_{RS}$, mean field")
@@ -41,7 +43,7 @@ def fig7(tables=TABLES):
             color="C0", marker=marker, linestyle="none", capsize=2, mfc="white",
             label=f"$D_{{RS}}$ fitted to DEM, α = {alpha}",
         )
-    ax.set_xlim(1, max(4.2, fit["xi"].max() + 0.2))
+
     ax.set_xlabel("aspect ratio ξ")
     ax.set_ylabel("$D / \\langle 1\\rangle_{SS}$   ($\\langle 1\\rangle_{SS} = 4\\pi d^2$)")
     ax.set_title("Fig. 7: D coefficients of Eq. (15)")
@@ -64,7 +66,8 @@ def plateaus(tables=TABLES):
     p = haff.read_table(Path(tables) / "plateaus.csv")
     h = haff.read_table(Path(tables) / "hcs_ratios.csv")
     xmax = p["xi"].max() + 0.25
-    h = h[h["xi"] <= xmax]
+    # the prediction over the range of the data (at xi = 1.1 theta/T_R ~ 6 would squash the panel)
+    h = h[(h["xi"] >= p["xi"].min()) & (h["xi"] <= xmax)]
     alphas = sorted(p["alpha"].unique())
     betas = sorted(p["beta"].unique())
     fig, axes = plt.subplots(
@@ -76,13 +79,14 @@ def plateaus(tables=TABLES):
             ax = axes[i, k]
             for c, beta in enumerate(betas):
                 d = p[(p["alpha"] == alpha) & (p["beta"] == beta)]
-                ok = d[f"{key}_status"] == "plateau"
-                if not ok.any() and (d[f"{key}_status"] == "n/a").all():
+                ok = (d[f"{key}_status"] == "plateau") & d[key].notna()
+                if d[key].isna().all():
                     continue  # the ratio does not exist at this beta (T_R/T_S at beta = 1)
                 col = f"C{c}"
                 ax.errorbar(d["xi"][ok], d[key][ok], yerr=d[f"{key}_err"][ok], color=col,
                             marker="o", ms=4, linestyle="none", capsize=2)
-                ax.plot(d["xi"][~ok], d[key][~ok], color=col, marker="o", mfc="white", linestyle="none")
+                if (~ok & d[key].notna()).any():
+                    ax.plot(d["xi"][~ok], d[key][~ok], color=col, marker="o", mfc="white", linestyle="none")
                 th = h[(h["alpha"] == alpha) & (h["beta"] == beta)]
                 ax.plot(th["xi"], th[key], color=col, lw=1, label=f"β = {beta:g}")
             eq = p[p["alpha"] == alpha][[f"{key}_equipartition", "beta"]]
@@ -91,7 +95,7 @@ def plateaus(tables=TABLES):
             ax.set_title(f"{label}, α = {alpha}", fontsize=10)
             if i == len(alphas) - 1:
                 ax.set_xlabel("aspect ratio ξ")
-    axes[0, 0].legend(title="DEM (points), haff hcs (lines)", fontsize=8, title_fontsize=8)
+    axes[0, -1].legend(title="DEM (points), haff hcs (lines)", fontsize=8, title_fontsize=8)
     fig.suptitle("Cooling-state plateaus against ξ (N = 1024, η = 0.007, 2 seeds); dashed: equipartition", fontsize=10)
     return fig
 

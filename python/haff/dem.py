@@ -132,14 +132,14 @@ class _Bar:
             return
         self.tqdm = tqdm(total=100.0, desc="haff dem", unit="%", bar_format="{l_bar}{bar}| {n:.1f}% [{elapsed}<{remaining}] {postfix}")
 
-    def update(self, percent: float, note: str):
+    def update(self, percent: float, note: str, force: bool = False):
         if not self.enabled:
             return
         if self.tqdm is not None:
             self.tqdm.n = percent
             self.tqdm.set_postfix_str(note, refresh=False)
             self.tqdm.refresh()
-        elif time.monotonic() - self.last > 1.0:
+        elif force or time.monotonic() - self.last > 1.0:
             self.last = time.monotonic()
             sys.stderr.write(f"\rhaff dem: {percent:5.1f} %  {note}   ")
             sys.stderr.flush()
@@ -282,6 +282,14 @@ def run_dem(
         if proc.poll() is None:  # any other exit from the loop: never leave the child running
             _stop(proc)
     reader.join(timeout=5)
+    last = _last_row(ts) if proc.returncode == 0 else None
+    if last is not None:  # the final state, which the polling may have missed
+        if not run_scene:
+            try:
+                run_scene = json.loads(run_json.read_text(encoding="utf-8")).get("scene", {})
+            except (OSError, ValueError):
+                pass
+        bar.update(100.0 * _progress_fraction(run_scene, *last[:2], last[2]), f"t = {last[0]:.4g} d sqrt(m/T0), T/T(0) = {last[1]:.4g}", force=True)
     bar.close()
     if proc.returncode != 0:
         msg = next((ln for ln in reversed(lines) if ln.startswith(("Error:", "error:"))), None)
