@@ -13,7 +13,8 @@
 
 use haff::HaffError;
 use haff::geometry::Rod;
-use haff::theory::hcs::{self, EvolveOptions, HcsOptions};
+use haff::theory::evolution::{self, EvolveOptions};
+use haff::theory::hcs::{self, HcsOptions};
 use haff::theory::partial::NodeSet;
 use haff::theory::sampling::Sampler;
 use haff::theory::{Estimate, Method, Temperatures, cooling};
@@ -339,7 +340,7 @@ fn evolve<'py>(
     }
     let rod = Rod::new(xi).map_err(py_err)?;
     cooling::check_beta(beta).map_err(py_err)?;
-    let paper = hcs::paper_start(beta);
+    let paper = evolution::paper_start(beta);
     // the checks and messages of `haff evolve`
     let start = Temperatures::new(
         t_s0.unwrap_or(paper.t_s),
@@ -363,11 +364,12 @@ fn evolve<'py>(
     };
     let ev = py.detach(|| {
         let ns = NodeSet::new(&rod, nodes);
-        hcs::evolve(&ns, beta, alpha, start, opts)
+        evolution::evolve(&ns, beta, alpha, start, opts)
     });
     let ev = ev.map_err(py_err)?;
-    let col =
-        |f: &dyn Fn(&hcs::EvolutionPoint) -> f64| -> Vec<f64> { ev.points.iter().map(f).collect() };
+    let col = |f: &dyn Fn(&evolution::EvolutionPoint) -> f64| -> Vec<f64> {
+        ev.points.iter().map(f).collect()
+    };
     let cols = (
         col(&|p| p.time).into_pyarray(py),
         col(&|p| p.tau).into_pyarray(py),
