@@ -162,7 +162,7 @@ def run_dem(
     scene: Union[None, PathLike, Mapping[str, Any]] = None,
     *,
     out: PathLike,
-    engine: str = "soft",
+    engine: Optional[str] = None,
     resume: bool = False,
     progress: bool = True,
     echo: bool = True,
@@ -175,9 +175,10 @@ def run_dem(
     scene : a scene file (TOML path), a dict of scene keys, or None (the defaults).
     out : output directory (``timeseries.csv``, ``run.json``, ``checkpoint.json``,
         ``scene.toml``, ``snapshots/``).
-    engine : ``"soft"`` (soft-sphere time stepping, the default) or ``"event"``
-        (event-driven), passed to ``haff dem --engine``; ``ValueError`` if this build
-        has no such engine (see :func:`engines`).
+    engine : ``"soft"`` (soft-sphere time stepping) or ``"event"`` (event-driven),
+        passed to ``haff dem --engine``; ``None``: the scene's ``engine`` key if it has
+        one, else soft. ``ValueError`` if this build has no such engine (see
+        :func:`engines`).
     resume : continue the run in ``out`` from its last checkpoint (the scene, if given,
         must be the checkpoint's).
     progress : show a progress bar (tqdm if installed).
@@ -196,7 +197,7 @@ def run_dem(
     files and the last checkpoint (every output and every 30 s) are kept, and
     ``run_dem(out=out, resume=True)`` continues it.
     """
-    if engine not in ("soft", "event"):
+    if engine is not None and engine not in ("soft", "event"):
         raise ValueError(f"invalid value {engine!r} for --engine: must be 'soft' or 'event'")
     has_engine = "engine" in _haff.dem_flags()
     if engine == "event" and not has_engine:
@@ -218,7 +219,7 @@ def run_dem(
         args += ["--scene", str(scene_path)]
     if resume:
         args.append("--resume")
-    if has_engine:
+    if engine is not None and has_engine:
         args += ["--engine", engine]
 
     bar = _Bar(progress)
