@@ -52,7 +52,7 @@ def main():
     cmd = [a.haff] if Path(a.haff).is_file() else [sys.executable, "-m", "haff"]
     walls, inner = [], []
     for i in range(a.cli_calls):
-        args = ["gamma", "--xi", repr(xi[i]), "--beta", repr(beta[i]), "--t-r", repr(t_r[i]), "--theta", repr(theta[i]), "--json"]
+        args = ["gamma", "--xi", repr(float(xi[i])), "--beta", repr(float(beta[i])), "--t-r", repr(float(t_r[i])), "--theta", repr(float(theta[i])), "--json"]
         t0 = time.perf_counter()
         out = subprocess.run([*cmd, *args], capture_output=True, text=True, check=True).stdout
         walls.append(time.perf_counter() - t0)
