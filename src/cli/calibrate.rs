@@ -1,6 +1,6 @@
 //! `haff calibrate`: run a grid of DEM scenes (reusing finished runs, resuming unfinished
 //! ones, one shard at a time if asked), then fit `D_RS(ξ)`, find the plateaus and write
-//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; THEORY.md §5, §7).
+//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)).
 
 use super::parse;
 use crate::HaffError;
@@ -13,15 +13,6 @@ use crate::calibrate::{sweep, tables};
 use crate::dem::state::Damping;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-
-/// Contact damping model (`haff dem --damping`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DampingChoice {
-    /// γ from the contact's own effective mass (the kinetic theory's model).
-    ContactMass,
-    /// γ from the reduced mass m/2 for every contact (the paper's choice).
-    ReducedMass,
-}
 
 /// Which simulator produces the cooling histories.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -73,8 +64,8 @@ pub struct CalibrateArgs {
     #[arg(long, value_parser = parse::positive)]
     pub until_temperature: Option<f64>,
     /// Contact damping model of the DEM.
-    #[arg(long, value_enum, default_value_t = DampingChoice::ContactMass)]
-    pub damping: DampingChoice,
+    #[arg(long, value_enum, default_value_t = Damping::ContactMass)]
+    pub damping: Damping,
     /// Simulator.
     #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
     pub runner: RunnerChoice,
@@ -145,10 +136,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         }
         g.until_temperature = t;
     }
-    g.damping = match a.damping {
-        DampingChoice::ContactMass => Damping::ContactMass,
-        DampingChoice::ReducedMass => Damping::ReducedMass,
-    };
+    g.damping = a.damping;
     grid::check_grid(&g)?;
     Ok(g.normalized())
 }

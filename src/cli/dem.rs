@@ -60,14 +60,16 @@ pub struct DemArgs {
     #[arg(long)]
     pub snapshot_every: Option<u32>,
     /// Verlet skin [d].
+    // the doc comment is clap's help text: "[d]" is a unit, not a link
+    #[allow(rustdoc::broken_intra_doc_links)]
     #[arg(long, value_parser = parse::positive)]
     pub skin: Option<f64>,
     /// Backend: auto, cpu or gpu.
     #[arg(long, value_enum)]
-    pub backend: Option<BackendArg>,
+    pub backend: Option<BackendChoice>,
     /// Dashpot damping model.
     #[arg(long, value_enum)]
-    pub damping: Option<DampingArg>,
+    pub damping: Option<Damping>,
     /// Turn velocity rescaling off.
     #[arg(long)]
     pub no_rescale: bool,
@@ -82,27 +84,7 @@ pub struct DemArgs {
     pub out: PathBuf,
 }
 
-/// `--backend` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum BackendArg {
-    /// GPU if available, else CPU.
-    Auto,
-    /// CPU (rayon, f64).
-    Cpu,
-    /// GPU (wgpu, f32).
-    Gpu,
-}
-
-/// `--damping` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum DampingArg {
-    /// gamma from the contact's own effective mass (default).
-    ContactMass,
-    /// gamma from m/2 for every contact (the paper's choice).
-    ReducedMass,
-}
-
-/// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, THEORY.md §5, Eq. 15) for
+/// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, theory notes [§5](crate::theory::notes::cooling), Eq. 15) for
 /// the Haff time `τ`: `D_RR` by quadrature, `D_RS` in closed form (`crate::theory`). The CLI
 /// computes it and hands the number to the simulator, which never imports the theory.
 /// `None` only for an invalid ξ or β (the scene validation reports those).
@@ -157,17 +139,10 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
         s.output_interval = a.output_interval;
     }
     if let Some(b) = a.backend {
-        s.backend = match b {
-            BackendArg::Auto => BackendChoice::Auto,
-            BackendArg::Cpu => BackendChoice::Cpu,
-            BackendArg::Gpu => BackendChoice::Gpu,
-        };
+        s.backend = b;
     }
     if let Some(d) = a.damping {
-        s.damping = match d {
-            DampingArg::ContactMass => Damping::ContactMass,
-            DampingArg::ReducedMass => Damping::ReducedMass,
-        };
+        s.damping = d;
     }
     if a.no_rescale {
         s.rescale = false;
@@ -223,15 +198,17 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
     }
     let (mut sys, driver): (Box<dyn Backend>, DriverState) = match resume {
         Some(ck) if use_gpu => {
-            let st = ck.state.ok_or_else(|| {
-                HaffError::Numerical("the checkpoint holds no particle state".into())
+            let st = ck.state.ok_or_else(|| HaffError::Checkpoint {
+                problem: "the checkpoint holds no particle state",
             })?;
             (Box::new(gpu_system(&model, &st)?), ck.driver)
         }
         Some(ck) => {
             let cpu = ck
                 .cpu
-                .ok_or_else(|| HaffError::Numerical("the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)".into()))?;
+                .ok_or(HaffError::Checkpoint {
+                problem: "the checkpoint holds no CPU state (it was written by the GPU backend: resume with --backend gpu)",
+            })?;
             (
                 Box::new(CpuSystem::from_checkpoint(&model, &cpu, scene.skin)?),
                 ck.driver,

@@ -1,4 +1,4 @@
-//! The initial state of the paper (Sec. IV, with the reading of THEORY.md §6): random
+//! The initial state of the paper (Sec. IV, with the reading of theory notes [§6](crate::theory::notes::misprints)): random
 //! non-overlapping positions in the periodic cube, isotropic rod axes, Maxwellian
 //! velocities with the same energy in every degree of freedom, zero total momentum.
 
@@ -10,23 +10,7 @@ use crate::units::MASS;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Standard normal deviate (Box–Muller; `1 − U ∈ (0, 1]` keeps the logarithm finite).
-fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
-/// Isotropic unit vector (normalised Gaussian triple).
-pub(crate) fn random_unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v = [gauss(rng), gauss(rng), gauss(rng)];
-        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-        if n > 1e-6 {
-            return [v[0] / n, v[1] / n, v[2] / n];
-        }
-    }
-}
+use crate::random::{normal as gauss, unit_vector as random_unit};
 
 /// Build the initial state of `scene` with the box of `model`.
 ///
@@ -35,7 +19,7 @@ pub(crate) fn random_unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
 /// - Velocities: Gaussian, then for each species the mean velocity is removed (so the
 ///   total momentum is exactly zero up to round-off) and each degree-of-freedom group is
 ///   rescaled exactly to equal energy per degree of freedom with `T(0) = 1`
-///   (THEORY.md §2): `T_S = T_R = T_tr = 1/(1 + 2β/3)`, `θ = 2/3 T_tr`.
+///   (theory notes [§2](crate::theory::notes::conventions)): `T_S = T_R = T_tr = 1/(1 + 2β/3)`, `θ = 2/3 T_tr`.
 /// - Rod angular velocities: Gaussian in the plane perpendicular to the axis.
 ///
 /// Random numbers come from Xoshiro256++ seeded with `scene.seed`; positions use the
