@@ -8,9 +8,16 @@ use haff::calibrate::figures;
 use haff::calibrate::runner::{MeanFieldRunner, ProcessRunner, SceneRunner, SceneSpec};
 use haff::calibrate::sweep::{self, Grid, Shard};
 use haff::table::Table;
+mod svg_support;
+
 use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The errors are standard errors of the mean over the grid's 8 seeds, so a deviation
+/// over its error follows Student's t with 7 degrees of freedom: 5.41 is its two-sided
+/// 99.9 % quantile.
+const T_999: f64 = 5.41;
 
 /// Unsorted on purpose: directory names ("xi2.5_…" < "xi2_…") and numbers order differently.
 fn small_grid() -> Grid {
@@ -18,7 +25,7 @@ fn small_grid() -> Grid {
         xi: vec![3.0, 2.0, 2.5],
         beta: vec![0.25, 0.75, 1.0],
         alpha: vec![0.9],
-        seeds: 3,
+        seeds: 8,
         ..Grid::quick()
     }
 }
@@ -57,8 +64,8 @@ fn svg_texts(path: &Path) -> Vec<String> {
 }
 
 /// The quick sweep: both tables with their `#` headers and expected columns, the fitted
-/// D_RS per ξ within 4 reported errors of the synthetic truth, empty (not 0) where β = 1
-/// leaves it unconstrained, the θ/T_R plateau within 4 errors of the synthetic plateau,
+/// D_RS per ξ within `T_999` reported errors of the synthetic truth, empty (not 0) where β = 1
+/// leaves it unconstrained, the θ/T_R plateau within `T_999` errors of the synthetic plateau,
 /// T_R/T_S "n/a" without spheres, each SVG parsing with one legend entry per series, and
 /// each figure regenerating byte for byte from the written tables and runs.
 #[test]
@@ -115,7 +122,7 @@ fn quick_sweep_writes_tables_and_figures() {
         } else {
             let (d, e) = (d[i].unwrap(), e[i].unwrap());
             assert!(
-                (d - truth).abs() <= 4.0 * e,
+                (d - truth).abs() <= T_999 * e,
                 "row {i}: {d} ± {e} vs {truth}"
             );
         }
@@ -148,7 +155,13 @@ fn quick_sweep_writes_tables_and_figures() {
     for i in 0..pl.rows.len() {
         let want = runner.theta_plateau(xs[i].unwrap());
         let (v, e) = (th[i].expect("theta/T_R plateau"), the[i].unwrap());
-        assert!((v - want).abs() <= 4.0 * e, "theta/T_R {v} ± {e} vs {want}");
+        // the plateau test counts a drift below rel_tol (0.5 %) as flat, so a remnant of
+        // the transient up to that size is part of the method's resolution
+        let flat = AnalysisOptions::default().plateau.rel_tol * want;
+        assert!(
+            (v - want).abs() <= T_999 * e + flat,
+            "theta/T_R {v} ± {e} vs {want}"
+        );
         assert_eq!(
             pl.rows[i][st],
             if bs[i] == Some(1.0) { "n/a" } else { "plateau" }
@@ -158,11 +171,26 @@ fn quick_sweep_writes_tables_and_figures() {
     let figs = out.join("figures");
     // each figure regenerates byte for byte from the written table and the runs alone
     let scanned = figures::scan_runs(&runs, None, None).unwrap();
-    let fits = figures::fit_points(&Table::read(&out.join("d_rs_fit.csv")).unwrap()).unwrap();
+    let fit_t = Table::read(&out.join("d_rs_fit.csv")).unwrap();
+    let fits = figures::fit_points(&fit_t).unwrap();
     let again = dir.path().join("again");
-    figures::collapse(&again.join("fig6.svg"), &scanned, &fits, 1).unwrap();
-    figures::d_coefficients(&again.join("fig7.svg"), &fits).unwrap();
-    let ratio_files = figures::ratio_figures(&again, &scanned, None, &[], 1).unwrap();
+    figures::collapse(&again.join("fig6.svg"), &scanned, &fits).unwrap();
+    figures::d_coefficients(
+        &again.join("fig7.svg"),
+        &[(figures::fit_set_label(&fit_t), fits)],
+    )
+    .unwrap();
+    figures::plateau_summary(
+        &again.join("fig8.svg"),
+        &Table::read(&out.join("plateaus.csv")).unwrap(),
+        None,
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read(again.join("fig8.svg")).unwrap(),
+        std::fs::read(figs.join("fig8_plateaus_vs_xi.svg")).unwrap()
+    );
+    let ratio_files = figures::ratio_figures(&again, &scanned, None, &[]).unwrap();
     assert_eq!(
         std::fs::read(again.join("fig6.svg")).unwrap(),
         std::fs::read(figs.join("fig6_collapse.svg")).unwrap()
@@ -179,44 +207,80 @@ fn quick_sweep_writes_tables_and_figures() {
             f.display()
         );
     }
+    // legends: one colour entry per ξ, short, nothing clipped; one panel per β
+    let xi_entries = |f: &str| {
+        svg_support::legend_entries(&figs.join(f))
+            .iter()
+            .filter(|t| t.starts_with("ξ = "))
+            .count()
+    };
+    let panels = |f: &str, prefix: &str| {
+        svg_texts(&figs.join(f))
+            .iter()
+            .filter(|t| t.starts_with(prefix))
+            .count()
+    };
+    for f in [
+        "fig3_t_r_over_t_s.svg",
+        "fig4_theta_over_t_r.svg",
+        "fig5_t_r_over_t.svg",
+        "fig6_collapse.svg",
+        "fig7_d_coefficients.svg",
+        "fig8_plateaus_vs_xi.svg",
+    ] {
+        let svg = std::fs::read_to_string(figs.join(f)).unwrap();
+        assert_eq!(svg_support::clipped(&svg), Vec::<String>::new(), "{f}");
+        assert!(
+            svg_support::legends(&svg).iter().all(|l| l.len() <= 8),
+            "{f}"
+        );
+    }
     let collapse = svg_texts(&figs.join("fig6_collapse.svg"));
-    let scenes = grid.xi.len() * grid.beta.len() * grid.alpha.len();
+    assert_eq!(xi_entries("fig6_collapse.svg"), grid.xi.len());
     assert_eq!(
-        collapse.iter().filter(|t| t.starts_with("ξ=")).count(),
-        scenes,
-        "one collapse series per scene"
+        panels("fig6_collapse.svg", "β = "),
+        2 * grid.beta.len(),
+        "a collapse and a residual panel per β"
     );
     assert!(collapse.iter().any(|t| t.contains("(1 + τ)^-2")));
+    assert!(collapse.iter().any(|t| t.contains("T/T(0)·(1+τ)² − 1")));
     assert!(
         collapse.iter().any(|t| t.contains("τ (Haff time")),
         "x axis label"
     );
     let theta = svg_texts(&figs.join("fig4_theta_over_t_r.svg"));
-    assert_eq!(theta.iter().filter(|t| t.starts_with("ξ=")).count(), scenes);
+    assert_eq!(xi_entries("fig4_theta_over_t_r.svg"), grid.xi.len());
+    assert_eq!(panels("fig4_theta_over_t_r.svg", "β = "), grid.beta.len());
     assert!(theta.iter().any(|t| t == "equipartition"));
     assert!(
-        theta.iter().any(|t| t.contains("[d sqrt(m/T(0))]")),
-        "time axis with units"
+        theta.iter().any(|t| t.contains("N = 512, 8 seeds")),
+        "scale in the title"
     );
-    let trts = svg_texts(&figs.join("fig3_t_r_over_t_s.svg"));
     assert_eq!(
-        trts.iter().filter(|t| t.starts_with("ξ=")).count(),
-        grid.xi.len() * 2,
+        panels("fig3_t_r_over_t_s.svg", "β = "),
+        2,
         "T_R/T_S only where both species exist"
     );
-    let trt = svg_texts(&figs.join("fig5_t_r_over_t.svg"));
-    assert_eq!(
-        trt.iter()
-            .filter(|t| t.starts_with("equipartition β="))
-            .count(),
-        grid.beta.len()
-    );
-    let d7 = svg_texts(&figs.join("fig7_d_coefficients.svg"));
+    assert_eq!(panels("fig5_t_r_over_t.svg", "β = "), grid.beta.len());
+    let d7 = svg_support::legend_entries(&figs.join("fig7_d_coefficients.svg"));
     assert!(d7.iter().any(|t| t.starts_with("D_RR (mean field")));
     assert!(d7.iter().any(|t| t.starts_with("D_RS (mean field")));
     assert_eq!(
         d7.iter().filter(|t| t.starts_with("D_RS fitted")).count(),
         grid.alpha.len()
+    );
+    assert!(
+        d7.iter().any(|t| t.contains("mean-field, N = 512")),
+        "{d7:?}"
+    );
+    // the summary: one panel per (quantity, α), colour by β
+    assert_eq!(panels("fig8_plateaus_vs_xi.svg", "θ/T_R, α = "), 1);
+    assert_eq!(
+        svg_support::legend_entries(&figs.join("fig8_plateaus_vs_xi.svg"))
+            .iter()
+            .filter(|t| t.starts_with("β = "))
+            .count(),
+        grid.beta.len()
     );
 }
 
@@ -411,12 +475,13 @@ fn cli_shard_merge_and_bad_input() {
         d,
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(
-        svg_texts(&d.join("f6.svg"))
+    assert_eq!(
+        svg_support::legend_entries(&d.join("f6.svg"))
             .iter()
-            .filter(|t| t.starts_with("ξ="))
-            .count()
-            == 4
+            .filter(|t| t.starts_with("ξ = "))
+            .count(),
+        2,
+        "quick grid: ξ in {{1.5, 3}}"
     );
 }
 

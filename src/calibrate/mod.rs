@@ -11,6 +11,7 @@ pub mod figures;
 pub mod fit;
 pub mod homogeneous;
 pub mod plateau;
+pub mod report;
 pub mod runner;
 pub mod stats;
 pub mod sweep;

@@ -162,11 +162,35 @@ pub fn detect(times: &[f64], values: &[f64], lo: usize, hi: usize, o: &PlateauOp
     Plateau::None
 }
 
-/// Combine one ratio's plateaus over seeds: the mean of the per-seed values, with the
-/// larger of the standard error across seeds and the root-mean-square per-seed error over
-/// `√K` (the second guards against a spuriously small spread for few seeds). `None`
-/// unless every seed has a plateau. Returns `(mean, error, latest start)`.
-pub fn combine_seeds(plateaus: &[Plateau]) -> Option<(f64, f64, f64)> {
+/// One ratio's plateau over independent seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeedMean {
+    /// Mean of the per-seed plateau values.
+    pub mean: f64,
+    /// Standard error of that mean from the spread of the seeds, `s/√n` (`None` for one
+    /// seed).
+    pub seed_error: Option<f64>,
+    /// Cross-check: the root-mean-square per-seed block-averaging error over `√n`.
+    pub block_error: f64,
+    /// Latest plateau start over the seeds (`d √(m/T(0))`).
+    pub start: f64,
+    /// Number of seeds `n`.
+    pub n: usize,
+}
+
+impl SeedMean {
+    /// The reported error: the standard error of the seed mean, or the block error for a
+    /// single seed.
+    pub fn error(&self) -> f64 {
+        self.seed_error.unwrap_or(self.block_error)
+    }
+}
+
+/// Combine one ratio's plateaus over seeds: the mean of the per-seed values with the
+/// standard error of that mean from the seeds' spread (the seeds are independent, so this
+/// is the honest error whatever the time correlation within a run); the block-averaging
+/// error is kept as a cross-check. `None` unless every seed has a plateau.
+pub fn combine_seeds(plateaus: &[Plateau]) -> Option<SeedMean> {
     let vals: Vec<(f64, f64, f64)> = plateaus
         .iter()
         .map(|p| match *p {
@@ -181,12 +205,14 @@ pub fn combine_seeds(plateaus: &[Plateau]) -> Option<(f64, f64, f64)> {
     }
     let k = vals.len() as f64;
     let means: Vec<f64> = vals.iter().map(|v| v.0).collect();
-    let rms = (vals.iter().map(|v| v.1 * v.1).sum::<f64>() / k).sqrt() / k.sqrt();
-    let spread = if vals.len() >= 2 {
-        std_dev(&means) / k.sqrt()
-    } else {
-        0.0
-    };
+    let block_error = (vals.iter().map(|v| v.1 * v.1).sum::<f64>() / k).sqrt() / k.sqrt();
+    let seed_error = (vals.len() >= 2).then(|| std_dev(&means) / k.sqrt());
     let start = vals.iter().map(|v| v.2).fold(f64::NEG_INFINITY, f64::max);
-    Some((mean(&means), spread.max(rms), start))
+    Some(SeedMean {
+        mean: mean(&means),
+        seed_error,
+        block_error,
+        start,
+        n: vals.len(),
+    })
 }

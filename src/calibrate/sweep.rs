@@ -12,9 +12,9 @@
 use super::analysis::{AnalysisOptions, RunAnalysis, analyse_run, curve};
 use super::fit::{DrsFit, chi_carnahan_starling, fit_d_rs, gamma_o};
 use super::homogeneous::Verdict;
-use super::plateau::combine_seeds;
+use super::plateau::{SeedMean, combine_seeds};
 use super::runner::{SceneRunner, SceneSpec, damping_name};
-use super::stats::{mean, std_dev};
+use super::stats::{mean, std_error};
 use super::timeseries::{Ratio, Timeseries};
 use crate::dem::state::Damping;
 use crate::error::HaffError;
@@ -276,6 +276,28 @@ pub struct LoadedRun {
     pub ts: Timeseries,
     /// Its analysis.
     pub analysis: RunAnalysis,
+    /// The engine that produced it (from `run.json`, see [`engine_of`]).
+    pub engine: String,
+    /// Wall time the DEM reported for the run (`run.json`), in seconds.
+    pub wall_seconds: Option<f64>,
+}
+
+/// The engine named by a run's `run.json`: its `engine` entry (top level or in `scene`),
+/// else `soft` for the spring–dashpot DEM (whose `model` holds a `stiffness`), else the
+/// `runner` entry (`mean-field`), else `unknown`.
+pub fn engine_of(dir: &Path) -> String {
+    let Some(v) = std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return "unknown".into();
+    };
+    let s = |p: &str| v.pointer(p).and_then(|x| x.as_str()).map(String::from);
+    s("/engine")
+        .or_else(|| s("/scene/engine"))
+        .or_else(|| v.pointer("/model/stiffness").map(|_| "soft".to_string()))
+        .or_else(|| s("/runner"))
+        .unwrap_or_else(|| "unknown".into())
 }
 
 /// What a run's `run.json` says about homogeneity: the DEM's `homogeneity.left` (issue 3:
@@ -324,7 +346,24 @@ pub fn load_runs(
             let dir = runs.join(s.dir_name());
             let ts = Timeseries::read(&dir.join("timeseries.csv"))?;
             let analysis = analyse_run(s, &ts, verdict(&dir), o);
-            Ok(LoadedRun { ts, analysis })
+            let wall_seconds = std::fs::read_to_string(dir.join("run.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| {
+                    [
+                        "/wall_time_s",
+                        "/wall_time_s_this_invocation",
+                        "/wall_seconds",
+                    ]
+                    .iter()
+                    .find_map(|p| v.pointer(p).and_then(|x| x.as_f64()))
+                });
+            Ok(LoadedRun {
+                ts,
+                analysis,
+                engine: engine_of(&dir),
+                wall_seconds,
+            })
         })
         .collect()
 }
@@ -342,7 +381,9 @@ pub struct FitRow {
     pub seeds: usize,
     /// The fit of all seeds together (`None` when D_RS is not constrained, β = 1).
     pub fit: Option<DrsFit>,
-    /// Standard error of `D_RS` from the spread of the per-seed fits (units `d²`).
+    /// The fits of each seed alone (units `d²`).
+    pub per_seed: Vec<f64>,
+    /// Standard error of the mean of the per-seed fits (units `d²`; two seeds or more).
     pub seed_error: Option<f64>,
     /// Exact mean-field `D_RS` (closed form, units `d²`).
     pub d_rs_exact: f64,
@@ -351,14 +392,22 @@ pub struct FitRow {
 }
 
 impl FitRow {
-    /// The reported uncertainty: the larger of the seed spread and the curvature error
-    /// (the curvature error alone with one seed).
+    /// The reported `D_RS` (units `d²`): the mean of the per-seed fits (two seeds or more),
+    /// else the joint fit.
+    pub fn value(&self) -> Option<f64> {
+        self.fit?;
+        Some(if self.per_seed.len() >= 2 {
+            mean(&self.per_seed)
+        } else {
+            self.fit?.d_rs
+        })
+    }
+
+    /// The reported uncertainty: the standard error of the mean of the per-seed fits (the
+    /// seeds are independent); the curvature error of the joint fit for a single seed.
     pub fn error(&self) -> Option<f64> {
         let f = self.fit?;
-        Some(
-            self.seed_error
-                .map_or(f.curvature_error, |s| s.max(f.curvature_error)),
-        )
+        Some(self.seed_error.unwrap_or(f.curvature_error))
     }
 }
 
@@ -374,8 +423,8 @@ pub struct PlateauRow {
     /// Seeds.
     pub seeds: usize,
     /// Per ratio ([`Ratio::ALL`] order): `None` when undefined for β, `Some(None)` for
-    /// "no plateau" in some seed, else `(mean, error, latest start)`.
-    pub ratios: Vec<Option<Option<(f64, f64, f64)>>>,
+    /// "no plateau" in some seed, else the mean over seeds.
+    pub ratios: Vec<Option<Option<SeedMean>>>,
     /// Per ratio: predicted value from [`Predictions`], when given.
     pub predicted: Vec<Option<f64>>,
     /// Earliest end of the homogeneous state over the seeds (`d √(m/T(0))`).
@@ -387,6 +436,9 @@ pub struct PlateauRow {
     pub gamma_measured: Option<(f64, f64)>,
     /// `Γ̃` of Eq. (12) at the measured plateau ratios (units `d²`).
     pub gamma_eq12: Option<f64>,
+    /// The parameter-free test: per seed, measured `Γ̃` over Eq. (12) at that seed's own
+    /// plateau ratios; mean and standard error over seeds.
+    pub gamma_ratio: Option<(f64, f64)>,
     /// `Γ̃_o` of Eq. (15) with exact `D_RR`, `D_RS` (units `d²`).
     pub gamma_o_exact: f64,
 }
@@ -400,6 +452,10 @@ pub struct Calibration {
     pub options: AnalysisOptions,
     /// Runner name (for headers).
     pub runner: String,
+    /// The engines of the runs (joined by `+` when they differ).
+    pub engine: String,
+    /// Total wall time of the runs as their `run.json` reports it (seconds), when known.
+    pub wall_seconds: Option<f64>,
     /// `d_rs_fit.csv` rows.
     pub fits: Vec<FitRow>,
     /// `plateaus.csv` rows.
@@ -448,14 +504,15 @@ pub fn calibrate(
                         fit_d_rs(&c, d_rr, d_rs_exact).ok().map(|f| f.d_rs)
                     })
                     .collect();
-                let seed_error = (fit.is_some() && per_seed.len() >= 2)
-                    .then(|| std_dev(&per_seed) / (per_seed.len() as f64).sqrt());
+                let seed_error =
+                    (fit.is_some() && per_seed.len() >= 2).then(|| std_error(&per_seed));
                 FitRow {
                     xi,
                     alpha,
                     beta,
                     seeds: grid.seeds as usize,
                     fit,
+                    per_seed,
                     seed_error,
                     d_rs_exact,
                     d_rr,
@@ -465,7 +522,7 @@ pub fn calibrate(
             for &beta in &grid.beta {
                 fits.push(fit_row(Some(beta)));
                 let runs = of(Some(beta));
-                let ratios: Vec<Option<Option<(f64, f64, f64)>>> = (0..3)
+                let ratios: Vec<Option<Option<SeedMean>>> = (0..3)
                     .map(|k| {
                         let ps: Option<Vec<_>> =
                             runs.iter().map(|r| r.analysis.plateaus[k]).collect();
@@ -480,27 +537,49 @@ pub fn calibrate(
                     .iter()
                     .filter_map(|r| r.analysis.gamma_measured)
                     .collect();
+                // the seeds are independent: standard error of their mean (the regression
+                // error of a single run when there is one)
                 let gamma_measured = (!gm.is_empty() && gm.len() == runs.len()).then(|| {
-                    let k = gm.len() as f64;
                     let vals: Vec<f64> = gm.iter().map(|g| g.0).collect();
-                    let rms = (gm.iter().map(|g| g.1 * g.1).sum::<f64>() / k).sqrt() / k.sqrt();
-                    let spread = if gm.len() >= 2 {
-                        std_dev(&vals) / k.sqrt()
+                    let e = if gm.len() >= 2 {
+                        std_error(&vals)
                     } else {
-                        0.0
+                        gm[0].1
                     };
-                    (mean(&vals), spread.max(rms))
+                    (mean(&vals), e)
                 });
-                let value = |k: usize| ratios[k].flatten().map(|v| v.0);
-                let temps = if beta >= 1.0 {
-                    value(1).map(|th| (1.0, 1.0, th))
-                } else {
-                    value(0).zip(value(1)).map(|(r1, r2)| (1.0, r1, r1 * r2))
+                // Eq. (12) at plateau ratios (T_R/T_S, θ/T_R), T_S = 1 (Γ̃ depends on ratios only)
+                let eq12 = |r1: Option<f64>, r2: Option<f64>| -> Option<f64> {
+                    let (a, b, c) = if beta >= 1.0 {
+                        (1.0, 1.0, r2?)
+                    } else {
+                        (1.0, r1?, r1? * r2?)
+                    };
+                    let t = Temperatures::new(a, b, c).ok()?;
+                    cooling::gamma_tilde_eq12(&rod, beta, &t, q)
+                        .ok()
+                        .map(|g| g.value)
                 };
-                let gamma_eq12 = temps
-                    .and_then(|(a, b, c)| Temperatures::new(a, b, c).ok())
-                    .and_then(|t| cooling::gamma_tilde_eq12(&rod, beta, &t, q).ok())
-                    .map(|g| g.value);
+                let value = |k: usize| ratios[k].flatten().map(|v| v.mean);
+                let gamma_eq12 = eq12(value(0), value(1));
+                let per_seed_ratio: Option<Vec<f64>> = runs
+                    .iter()
+                    .map(|r| {
+                        let v =
+                            |k: usize| r.analysis.plateaus[k].and_then(|p| p.value()).map(|x| x.0);
+                        Some(r.analysis.gamma_measured?.0 / eq12(v(0), v(1))?)
+                    })
+                    .collect();
+                let gamma_ratio = per_seed_ratio.filter(|v| !v.is_empty()).map(|v| {
+                    let e = if v.len() >= 2 {
+                        std_error(&v)
+                    } else {
+                        gamma_measured
+                            .zip(gamma_eq12)
+                            .map_or(f64::NAN, |(g, e)| g.1 / e)
+                    };
+                    (mean(&v), e)
+                });
                 let homogeneous_end = runs
                     .iter()
                     .map(|r| r.analysis.end.time)
@@ -529,15 +608,22 @@ pub fn calibrate(
                     homogeneous_source,
                     gamma_measured,
                     gamma_eq12,
+                    gamma_ratio,
                     gamma_o_exact: gamma_o(beta, d_rr, d_rs_exact),
                 });
             }
         }
     }
+    let mut engines: Vec<String> = loaded.iter().map(|r| r.engine.clone()).collect();
+    engines.sort();
+    engines.dedup();
+    let walls: Option<Vec<f64>> = loaded.iter().map(|r| r.wall_seconds).collect();
     Ok(Calibration {
         grid: grid.clone(),
         options: *o,
         runner: runner.to_string(),
+        engine: engines.join("+"),
+        wall_seconds: walls.filter(|w| !w.is_empty()).map(|w| w.iter().sum()),
         fits,
         plateaus,
     })
@@ -550,6 +636,19 @@ fn header(t: &mut Table, c: &Calibration, what: &str, method: &str) {
         crate::units::UNITS_STATEMENT
     ));
     t.comment(format!("method: {method}"));
+    t.comment(format!("engine: {}", engine_description(&c.engine)));
+    t.comment(format!("N: {}", c.grid.n));
+    t.comment(format!("seeds: {}", c.grid.seeds));
+    t.comment(format!(
+        "errors: standard error of the mean over the n = {} independent seeds (s/sqrt(n)); *_block_err (block averaging) and d_rs_curvature_err (least squares) are cross-checks only; *_sigma = (value - prediction)/error",
+        c.grid.seeds
+    ));
+    if let Some(w) = c.wall_seconds {
+        t.comment(format!(
+            "wall time: {w:.0} s summed over the {} runs (as their run.json reports)",
+            c.grid.scenes().len()
+        ));
+    }
     t.comment(c.grid.describe());
     t.comment(format!(
         "runner: {}; chi(eta) {} (Carnahan-Starling, enters tau as n chi); plateau test: {} blocks, {} standard errors, flat below {} relative drift; homogeneous end: run.json/flag, else slope of T^-1/2 departing by {}",
@@ -560,6 +659,34 @@ fn header(t: &mut Table, c: &Calibration, what: &str, method: &str) {
         c.options.plateau.rel_tol,
         c.options.homogeneous.departure
     ));
+}
+
+/// `engine: …` header value: the engine's name first (figures read the first word), then
+/// what it is.
+pub fn engine_description(engine: &str) -> String {
+    let what = match engine {
+        "soft" => "spring-dashpot DEM (haff dem, soft contacts, velocity Verlet)",
+        "event" => "event-driven DEM (haff dem --engine event, hard particles)",
+        "mean-field" => "synthetic mean-field gas (a dry run, not physics)",
+        _ => "",
+    };
+    if what.is_empty() {
+        engine.to_string()
+    } else {
+        format!("{engine} ({what})")
+    }
+}
+
+/// `(value − reference)/error` in standard errors, when all are known and the error is
+/// positive.
+pub fn sigma(value: Option<f64>, reference: Option<f64>, error: Option<f64>) -> Option<f64> {
+    let (v, r, e) = (value?, reference?, error?);
+    (e > 0.0 && e.is_finite()).then(|| (v - r) / e)
+}
+
+/// A significance in σ, to two decimals.
+fn sig(x: Option<f64>) -> String {
+    x.map_or(String::new(), |x| format!("{x:.2}"))
 }
 
 /// `d_rs_fit.csv`: the fitted `D_RS` per (ξ, α) over all β (`beta = all`) and per β.
@@ -575,7 +702,9 @@ pub fn fit_table(c: &Calibration) -> Table {
         "d_rs_fit_err [d^2]",
         "d_rs_curvature_err [d^2]",
         "d_rs_seed_err [d^2]",
+        "d_rs_joint_fit [d^2]",
         "d_rs_exact [d^2]",
+        "d_rs_fit_sigma_vs_exact",
         "d_rr [d^2]",
         "d_rs_fit_over_exact",
         "d_rs_fit_over_a_ss",
@@ -588,7 +717,7 @@ pub fn fit_table(c: &Calibration) -> Table {
         &mut t,
         c,
         "D_RS fitted to the Haff collapse T/T(0) = (1+tau)^-2 (paper Sec. IV, Fig. 7)",
-        "argmin Brent minimisation of sum (ln T/T(0) + 2 ln(1+tau))^2 over the homogeneous window; tau = (1-alpha^2)/2 n chi Gamma_o(D_RR exact, D_RS) sqrt(T0/m) t, Eq. (15); d_rs_fit_err = max(seed spread, curvature error); empty where D_RS is not constrained (beta = 1); a_ss = <1>_SS = 4 pi d^2",
+        "argmin Brent minimisation of sum (ln T/T(0) + 2 ln(1+tau))^2 over the homogeneous window, per seed; tau = (1-alpha^2)/2 n chi Gamma_o(D_RR exact, D_RS) sqrt(T0/m) t, Eq. (15); d_rs_fit = mean of the per-seed fits, d_rs_fit_err = its standard error over the seeds (= d_rs_seed_err); d_rs_joint_fit = one fit of all seeds together; sigma_vs_exact = (d_rs_fit - d_rs_exact)/d_rs_fit_err; empty where D_RS is not constrained (beta = 1); a_ss = <1>_SS = 4 pi d^2",
     );
     let chi = if c.options.chi {
         chi_carnahan_starling(c.grid.eta)
@@ -596,7 +725,7 @@ pub fn fit_table(c: &Calibration) -> Table {
         1.0
     };
     for f in &c.fits {
-        let d = f.fit.map(|x| x.d_rs);
+        let d = f.value();
         t.rows.push(vec![
             num(f.xi),
             num(f.alpha),
@@ -607,7 +736,9 @@ pub fn fit_table(c: &Calibration) -> Table {
             error(f.error()),
             error(f.fit.map(|x| x.curvature_error)),
             error(f.seed_error),
+            measured(f.fit.map(|x| x.d_rs), f.fit.map(|x| x.curvature_error)),
             theory(f.d_rs_exact),
+            sig(sigma(d, Some(f.d_rs_exact), f.error())),
             theory(f.d_rr),
             measured(
                 d.map(|d| d / f.d_rs_exact),
@@ -636,10 +767,12 @@ pub fn plateau_table(c: &Calibration) -> Table {
         cols.extend([
             k.to_string(),
             format!("{k}_err"),
+            format!("{k}_block_err"),
             format!("{k}_status"),
             format!("{k}_start [d sqrt(m/T0)]"),
             format!("{k}_equipartition"),
             format!("{k}_predicted"),
+            format!("{k}_sigma_vs_predicted"),
         ]);
     }
     cols.extend(
@@ -651,6 +784,8 @@ pub fn plateau_table(c: &Calibration) -> Table {
             "gamma_eq12_at_plateau [d^2]",
             "gamma_o_exact [d^2]",
             "gamma_measured_over_eq12",
+            "gamma_measured_over_eq12_err",
+            "gamma_measured_over_eq12_sigma_vs_1",
         ]
         .map(String::from),
     );
@@ -659,24 +794,32 @@ pub fn plateau_table(c: &Calibration) -> Table {
         &mut t,
         c,
         "plateaus of T_R/T_S, theta/T_R, T_R/T (paper Figs. 3-5) and the parameter-free cooling test",
-        "block averaging over the plateau window, mean over seeds, error = max(seed spread, rms block error / sqrt(seeds)); status plateau | none (some seed has no plateau) | n/a (undefined for beta); gamma_measured = slope of (T/T0)^-1/2 vs t over the fit window / ((1-alpha^2)/2 n chi sqrt(T0/m)); gamma_eq12 = Eq. (12) at the measured plateau ratios (quadrature); predicted = issue-5 HCS ratios when given",
+        "block averaging over the plateau window of each seed, mean over seeds, err = standard error of that mean over the seeds, block_err = rms block error / sqrt(seeds) (cross-check); status plateau | none (some seed has no plateau) | n/a (undefined for beta); predicted = cooling state of haff hcs (tables/hcs_ratios.csv) when given; gamma_measured = slope of (T/T0)^-1/2 vs t over the fit window / ((1-alpha^2)/2 n chi sqrt(T0/m)); gamma_eq12_at_plateau = Eq. (12) at the mean plateau ratios (quadrature); gamma_measured_over_eq12 = mean over seeds of each seed's measured Gamma~ over Eq. (12) at its own plateau ratios, with its standard error",
     );
     for p in &c.plateaus {
         let mut row = vec![num(p.xi), num(p.beta), num(p.alpha), p.seeds.to_string()];
         for (k, r) in Ratio::ALL.iter().enumerate() {
-            let (v, e, st, start) = match p.ratios[k] {
-                None => (None, None, "n/a", None),
-                Some(None) => (None, None, "none", None),
-                Some(Some((m, e, s))) => (Some(m), Some(e), "plateau", Some(s)),
+            let (v, e, be, st, start) = match p.ratios[k] {
+                None => (None, None, None, "n/a", None),
+                Some(None) => (None, None, None, "none", None),
+                Some(Some(m)) => (
+                    Some(m.mean),
+                    Some(m.error()),
+                    Some(m.block_error),
+                    "plateau",
+                    Some(m.start),
+                ),
             };
             let eq = r.defined(p.beta).then(|| r.equipartition(p.beta));
             row.extend([
                 measured(v, e),
                 error(e),
+                error(be),
                 st.to_string(),
                 cell(start),
                 cell(eq),
                 cell(p.predicted[k]),
+                sig(sigma(v, p.predicted[k], e)),
             ]);
         }
         let gm = p.gamma_measured;
@@ -687,10 +830,13 @@ pub fn plateau_table(c: &Calibration) -> Table {
             error(gm.map(|g| g.1)),
             p.gamma_eq12.map_or(String::new(), theory),
             theory(p.gamma_o_exact),
-            measured(
-                gm.zip(p.gamma_eq12).map(|(g, e)| g.0 / e),
-                gm.zip(p.gamma_eq12).map(|(g, e)| g.1 / e),
-            ),
+            measured(p.gamma_ratio.map(|g| g.0), p.gamma_ratio.map(|g| g.1)),
+            error(p.gamma_ratio.map(|g| g.1)),
+            sig(sigma(
+                p.gamma_ratio.map(|g| g.0),
+                Some(1.0),
+                p.gamma_ratio.map(|g| g.1),
+            )),
         ]);
         t.rows.push(row);
     }

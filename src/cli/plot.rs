@@ -2,22 +2,28 @@
 //! alone (paper Figs. 3–7, and the calculator's speed against error).
 
 use super::calibrate::DampingChoice;
-use crate::calibrate::figures;
 use crate::calibrate::sweep::Predictions;
-use crate::calibrate::timeseries::Timeseries;
+use crate::calibrate::{figures, report};
 use crate::dem::state::Damping;
 use crate::table::Table;
+use anyhow::Context;
 use std::path::PathBuf;
 
 /// Which figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Kind {
-    /// Fig. 6: T/T(0) against τ for all scenes with Haff's law (1 + τ)^-2 (needs d_rs_fit.csv and runs).
+    /// Fig. 6: T/T(0) against τ per β with Haff's law (1 + τ)^-2 and the residual panel, one file per α (needs d_rs_fit.csv and runs).
     Collapse,
-    /// Figs. 3–5: T_R/T_S, θ/T_R, T_R/T against time with equipartition (needs runs).
+    /// Figs. 3–5: T_R/T_S, θ/T_R, T_R/T against τ, one panel per β, colour by ξ, seed bands (needs runs).
     Ratios,
-    /// Fig. 7: D_RS and D_RR against ξ, theory and fit (needs d_rs_fit.csv).
+    /// Fig. 7: D_RS and D_RR against ξ, theory and fits with error bars (needs d_rs_fit.csv; more with --fits).
     DCoefficients,
+    /// Plateau ratios and the Γ̃ test against ξ, one panel per α, with the predicted cooling state (needs plateaus.csv).
+    Summary,
+    /// The README's results block from the tables (to stdout, or spliced into --out between its results markers).
+    Results,
+    /// The engine comparison table: the tables in --tables (hard contacts) against each --against directory (soft), to --out (default tables/engine_comparison.csv).
+    Comparison,
     /// Calculator time against achieved relative error (needs speed_vs_error.csv).
     SpeedError,
 }
@@ -44,9 +50,13 @@ pub struct PlotArgs {
     /// Only runs with this damping model.
     #[arg(long, value_enum)]
     pub damping: Option<DampingChoice>,
-    /// Which seed's run represents each scene.
-    #[arg(long, default_value_t = 1, value_parser = super::parse::count)]
-    pub seed: u64,
+    /// Table directories of soft-contact sweeps for `comparison` (repeatable).
+    #[arg(long)]
+    pub against: Vec<PathBuf>,
+    /// Further fit tables drawn on Fig. 7 (d-coefficients), one series per α and table,
+    /// labelled by their `# engine:` and `# N:` header lines; repeatable.
+    #[arg(long)]
+    pub fits: Vec<PathBuf>,
     /// Predicted cooling-state ratios (CSV: xi, beta, alpha, t_r_over_t_s, theta_over_t_r,
     /// t_r_over_t — `tables/hcs_ratios.csv`), drawn on the ratio figures.
     #[arg(long)]
@@ -69,8 +79,9 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
             let out = a.out.unwrap_or_else(|| fig_dir.join("fig6_collapse.svg"));
             let fits = figures::fit_points(&Table::read(&a.tables.join("d_rs_fit.csv"))?)?;
             let runs = figures::scan_runs(&a.runs, a.n, damping)?;
-            let n = figures::collapse(&out, &runs, &fits, a.seed)?;
-            println!("wrote {} ({n} series)", out.display());
+            for f in figures::collapse(&out, &runs, &fits)? {
+                println!("wrote {}", f.display());
+            }
         }
         Kind::Ratios => {
             let out = a.out.unwrap_or(fig_dir);
@@ -79,16 +90,9 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
             let theory = a
                 .theory
                 .iter()
-                .map(|p| {
-                    Ok((
-                        p.file_stem()
-                            .map(|s| format!("theory {}", s.to_string_lossy()))
-                            .unwrap_or_default(),
-                        Timeseries::read(p)?,
-                    ))
-                })
+                .map(|p| figures::TheoryCurve::read(p))
                 .collect::<anyhow::Result<Vec<_>>>()?;
-            let files = figures::ratio_figures(&out, &runs, pred.as_ref(), &theory, a.seed)?;
+            let files = figures::ratio_figures(&out, &runs, pred.as_ref(), &theory)?;
             anyhow::ensure!(
                 !files.is_empty(),
                 "no finished runs with rods in {}",
@@ -102,9 +106,55 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
             let out = a
                 .out
                 .unwrap_or_else(|| fig_dir.join("fig7_d_coefficients.svg"));
-            let fits = figures::fit_points(&Table::read(&a.tables.join("d_rs_fit.csv"))?)?;
-            let n = figures::d_coefficients(&out, &fits)?;
+            let mut sets = Vec::new();
+            for p in std::iter::once(a.tables.join("d_rs_fit.csv")).chain(a.fits.iter().cloned()) {
+                let t = Table::read(&p)?;
+                sets.push((figures::fit_set_label(&t), figures::fit_points(&t)?));
+            }
+            let n = figures::d_coefficients(&out, &sets)?;
             println!("wrote {} ({n} series)", out.display());
+        }
+        Kind::Results => {
+            let block = report::results_markdown(&a.tables)?;
+            match a.out {
+                Some(p) => {
+                    let doc = std::fs::read_to_string(&p)
+                        .with_context(|| format!("reading {}", p.display()))?;
+                    crate::io::write_atomic(&p, report::splice(&doc, &block)?.as_bytes())?;
+                    println!("wrote the results block into {}", p.display());
+                }
+                None => print!("{block}"),
+            }
+        }
+        Kind::Comparison => {
+            anyhow::ensure!(
+                !a.against.is_empty(),
+                "comparison needs at least one --against DIR (a soft-contact table directory)"
+            );
+            let hard = report::TableSet::read(&a.tables)?;
+            let softs = a
+                .against
+                .iter()
+                .map(|d| report::TableSet::read(d))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let out = a
+                .out
+                .unwrap_or_else(|| a.tables.join("engine_comparison.csv"));
+            let t = report::engine_comparison(&hard, &softs);
+            t.write(&out)?;
+            println!("wrote {} ({} rows)", out.display(), t.rows.len());
+        }
+        Kind::Summary => {
+            let out = a
+                .out
+                .unwrap_or_else(|| fig_dir.join("fig8_plateaus_vs_xi.svg"));
+            let pred = a.predicted.as_deref().map(Predictions::read).transpose()?;
+            let n = figures::plateau_summary(
+                &out,
+                &Table::read(&a.tables.join("plateaus.csv"))?,
+                pred.as_ref(),
+            )?;
+            println!("wrote {} ({n} panels)", out.display());
         }
         Kind::SpeedError => {
             let out = a.out.unwrap_or_else(|| fig_dir.join("speed_vs_error.svg"));

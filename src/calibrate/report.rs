@@ -1,0 +1,547 @@
+//! The calibration results as the README quotes them, generated from the committed
+//! tables alone (so the README cannot drift from them), and the engine-comparison table.
+//!
+//! [`results_markdown`] reads `plateaus.csv` and `d_rs_fit.csv` of the main sweep and, when
+//! present, of the finite-size check and the soft-engine sweeps, and writes the README's
+//! results block; `tests/readme_results.rs` checks that the README holds exactly this
+//! block. Every number carries its error (standard error over the seeds) and, against a
+//! prediction, its distance in σ; the seed counts, engine and N come from the tables'
+//! headers.
+
+use super::figures::header_value;
+use crate::table::{Table, base_name, cell, error, measured};
+use anyhow::Context;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Marker lines around the generated block in the README.
+pub const BEGIN: &str = "<!-- results:begin (generated from tables/ by `haff plot results --out README.md`; do not edit) -->";
+/// End marker.
+pub const END: &str = "<!-- results:end -->";
+
+/// A calibration table set (`plateaus.csv`, `d_rs_fit.csv`) read from a directory.
+#[derive(Debug, Clone)]
+pub struct TableSet {
+    /// Directory, as given (for the provenance lines).
+    pub dir: String,
+    /// `plateaus.csv`.
+    pub plateaus: Table,
+    /// `d_rs_fit.csv`.
+    pub fits: Table,
+}
+
+impl TableSet {
+    /// Read `dir/plateaus.csv` and `dir/d_rs_fit.csv`.
+    pub fn read(dir: &Path) -> anyhow::Result<TableSet> {
+        Ok(TableSet {
+            dir: dir.display().to_string(),
+            plateaus: Table::read(&dir.join("plateaus.csv"))?,
+            fits: Table::read(&dir.join("d_rs_fit.csv"))?,
+        })
+    }
+
+    /// The set in `dir` if both tables are there.
+    pub fn read_if_present(dir: &Path) -> anyhow::Result<Option<TableSet>> {
+        if dir.join("plateaus.csv").is_file() && dir.join("d_rs_fit.csv").is_file() {
+            TableSet::read(dir).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The engine's name (first word of the `# engine:` header).
+    pub fn engine(&self) -> String {
+        header_value(&self.plateaus, "engine")
+            .and_then(|e| e.split_whitespace().next().map(String::from))
+            .unwrap_or_else(|| "DEM".into())
+    }
+
+    /// `N` from the header.
+    pub fn n(&self) -> String {
+        header_value(&self.plateaus, "N").unwrap_or_else(|| "?".into())
+    }
+
+    /// Seeds from the header.
+    pub fn seeds(&self) -> String {
+        header_value(&self.plateaus, "seeds").unwrap_or_else(|| "?".into())
+    }
+
+    /// Damping from the grid header line.
+    pub fn damping(&self) -> String {
+        header_value(&self.plateaus, "grid")
+            .and_then(|g| {
+                g.split(';')
+                    .find_map(|kv| kv.trim().strip_prefix("damping = ").map(String::from))
+            })
+            .unwrap_or_default()
+    }
+
+    /// "event engine, N = 4096, 8 seeds" for prose.
+    pub fn describe(&self) -> String {
+        let d = self.damping();
+        let damping = if self.engine() == "soft" && !d.is_empty() {
+            format!(" ({d} damping)")
+        } else {
+            String::new()
+        };
+        format!(
+            "{} engine{damping}, N = {}, {} seeds",
+            self.engine(),
+            self.n(),
+            self.seeds()
+        )
+    }
+}
+
+/// A value with its error, `(value, error)`, from a row's `key` and `key_err` columns.
+fn ve(t: &Table, row: usize, key: &str) -> Option<(f64, f64)> {
+    let v = t.numbers(key)?[row]?;
+    let e = t.numbers(&format!("{key}_err"))?[row]?;
+    Some((v, e))
+}
+
+fn num(t: &Table, row: usize, key: &str) -> Option<f64> {
+    t.numbers(key)?[row]
+}
+
+/// The row of `t` at (ξ, β, α) (β matched as text for `all`).
+fn find(t: &Table, xi: f64, beta: &str, alpha: f64) -> Option<usize> {
+    let (x, a, b) = (t.numbers("xi")?, t.numbers("alpha")?, t.column("beta")?);
+    (0..t.rows.len()).find(|&i| {
+        x[i] == Some(xi)
+            && a[i] == Some(alpha)
+            && (t.rows[i][b] == beta || t.rows[i][b].parse::<f64>().ok() == beta.parse().ok())
+    })
+}
+
+/// Sorted distinct numbers of a column.
+fn distinct(t: &Table, key: &str) -> Vec<f64> {
+    let mut v: Vec<f64> = t
+        .numbers(key)
+        .unwrap_or_default()
+        .into_iter()
+        .flatten()
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// `value ± error`, both to the decimal place of the error's second significant digit.
+fn pm(x: Option<(f64, f64)>) -> String {
+    match x {
+        Some((v, e)) if e > 0.0 && e.is_finite() => {
+            let d = (1 - e.log10().floor() as i32).max(0) as usize;
+            format!("{v:.d$} ± {e:.d$}")
+        }
+        Some((v, _)) => format!("{v}"),
+        None => "—".into(),
+    }
+}
+
+fn sg(x: Option<f64>) -> String {
+    x.map_or("—".into(), |s| format!("{s:+.1}σ"))
+}
+
+fn pct(x: f64) -> String {
+    format!("{:+.1} %", 100.0 * x)
+}
+
+/// The README's results block (between [`BEGIN`] and [`END`], both included) from the
+/// tables under `tables`: the main sweep in `tables/`, the finite-size check in
+/// `tables/finite-size/`, the soft engine in `tables/soft/` and `tables/reduced-mass/`,
+/// the comparison in `tables/engine_comparison.csv`.
+pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
+    let main = TableSet::read(tables).context("the main calibration tables")?;
+    let fsize = TableSet::read_if_present(&tables.join("finite-size"))?;
+    let softs: Vec<TableSet> = ["soft", "reduced-mass"]
+        .iter()
+        .filter_map(|d| TableSet::read_if_present(&tables.join(d)).transpose())
+        .collect::<anyhow::Result<_>>()?;
+    let mut s = String::new();
+    writeln!(s, "{BEGIN}")?;
+    let p = &main.plateaus;
+    let alphas = distinct(p, "alpha");
+    let xis = distinct(p, "xi");
+    let betas = distinct(p, "beta");
+    writeln!(
+        s,
+        "\nMain sweep: {} (`tables/plateaus.csv`, `tables/d_rs_fit.csv`). Errors are standard errors of the mean over the seeds; σ is the distance from the prediction in those errors.\n",
+        main.describe()
+    )?;
+    // D_RS
+    let f = &main.fits;
+    write!(s, "| ξ |")?;
+    for a in &alphas {
+        write!(s, " D_RS fit, α = {a} [d²] | vs mean field |")?;
+    }
+    writeln!(s, " D_RS mean field [d²] | D_RR [d²] |")?;
+    writeln!(s, "|---|{}---|---|", "---|---|".repeat(alphas.len()))?;
+    for &xi in &xis {
+        write!(s, "| {xi} |")?;
+        let mut exact = None;
+        let mut rr = None;
+        for &a in &alphas {
+            let r = find(f, xi, "all", a);
+            let v = r.and_then(|r| ve(f, r, "d_rs_fit"));
+            exact = exact.or(r.and_then(|r| num(f, r, "d_rs_exact")));
+            rr = rr.or(r.and_then(|r| num(f, r, "d_rr")));
+            let sig = r.and_then(|r| num(f, r, "d_rs_fit_sigma_vs_exact"));
+            let rel = v.zip(exact).map(|(v, e)| v.0 / e - 1.0);
+            write!(
+                s,
+                " {} | {}{} |",
+                pm(v),
+                rel.map_or(String::new(), pct),
+                sig.map_or(String::new(), |x| format!(" ({x:+.1}σ)"))
+            )?;
+        }
+        writeln!(
+            s,
+            " {} | {} |",
+            exact.map_or("—".into(), |x| format!("{x:.2}")),
+            rr.map_or("—".into(), |x| format!("{x:.2}"))
+        )?;
+    }
+    // β dependence at the shortest rods
+    if let Some(&x0) = xis.first() {
+        for &a in &alphas {
+            writeln!(
+                s,
+                "\nCooling state and parameter-free test at ξ = {x0}, α = {a} against β (predicted: `haff hcs`):\n"
+            )?;
+            writeln!(
+                s,
+                "| β | θ/T_R DEM | predicted | σ | T_R/T_S DEM | predicted | σ | Γ̃ meas./Eq. (12) | σ from 1 | D_RS fit at this β [d²] |"
+            )?;
+            writeln!(s, "|---|---|---|---|---|---|---|---|---|---|")?;
+            for &b in &betas {
+                let Some(r) = find(p, x0, &cell(Some(b)), a) else {
+                    continue;
+                };
+                let fr = find(f, x0, &cell(Some(b)), a);
+                writeln!(
+                    s,
+                    "| {b} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    pm(ve(p, r, "theta_over_t_r")),
+                    num(p, r, "theta_over_t_r_predicted")
+                        .map_or("—".into(), |x| format!("{x:.4}")),
+                    sg(num(p, r, "theta_over_t_r_sigma_vs_predicted")),
+                    pm(ve(p, r, "t_r_over_t_s")),
+                    num(p, r, "t_r_over_t_s_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                    sg(num(p, r, "t_r_over_t_s_sigma_vs_predicted")),
+                    pm(ve(p, r, "gamma_measured_over_eq12")),
+                    sg(num(p, r, "gamma_measured_over_eq12_sigma_vs_1")),
+                    pm(fr.and_then(|r| ve(f, r, "d_rs_fit"))),
+                )?;
+            }
+        }
+    }
+    // where the mean field misses
+    writeln!(
+        s,
+        "\nWhere the mean field misses (all β; θ/T_R and T_R/T_S against the predicted cooling state, Γ̃ against Eq. (12) at the measured ratios; largest |deviation| over β with its σ, and how many of the rows lie beyond 3σ):\n"
+    )?;
+    writeln!(
+        s,
+        "| ξ | α | θ/T_R − predicted | rows > 3σ | T_R/T_S − predicted | rows > 3σ | Γ̃ meas./Eq. (12) − 1 | rows > 3σ |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|")?;
+    for &a in &alphas {
+        for &xi in &xis {
+            let rows: Vec<usize> = (0..p.rows.len())
+                .filter(|&i| num(p, i, "xi") == Some(xi) && num(p, i, "alpha") == Some(a))
+                .collect();
+            let worst = |dev: &dyn Fn(usize) -> Option<f64>, sig: &str| -> (String, String) {
+                let vals: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter_map(|&i| Some((dev(i)?, num(p, i, sig)?)))
+                    .collect();
+                if vals.is_empty() {
+                    return ("—".into(), "—".into());
+                }
+                let w = vals.iter().copied().fold((0.0, 0.0), |m: (f64, f64), v| {
+                    if v.0.abs() > m.0.abs() { v } else { m }
+                });
+                let beyond = vals.iter().filter(|v| v.1.abs() > 3.0).count();
+                (
+                    format!("{} ({:+.1}σ)", pct(w.0), w.1),
+                    format!("{beyond} of {}", vals.len()),
+                )
+            };
+            let rel = |k: &'static str| {
+                move |i: usize| Some(num(p, i, k)? / num(p, i, &format!("{k}_predicted"))? - 1.0)
+            };
+            let th = worst(&rel("theta_over_t_r"), "theta_over_t_r_sigma_vs_predicted");
+            let tr = worst(&rel("t_r_over_t_s"), "t_r_over_t_s_sigma_vs_predicted");
+            let g = worst(
+                &|i| Some(num(p, i, "gamma_measured_over_eq12")? - 1.0),
+                "gamma_measured_over_eq12_sigma_vs_1",
+            );
+            writeln!(
+                s,
+                "| {xi} | {a} | {} | {} | {} | {} | {} | {} |",
+                th.0, th.1, tr.0, tr.1, g.0, g.1
+            )?;
+        }
+    }
+    // finite size
+    if let Some(fs) = &fsize {
+        let q = &fs.plateaus;
+        writeln!(
+            s,
+            "\nFinite-size check: {} (`tables/finite-size/`) against the main sweep (N = {}):\n",
+            fs.describe(),
+            main.n()
+        )?;
+        writeln!(
+            s,
+            "| ξ | β | α | θ/T_R, N = {} | θ/T_R, N = {} | predicted | σ (N = {}) | Γ̃ meas./Eq. (12), N = {} | N = {} | D_RS fit, N = {} [d²] | N = {} [d²] |",
+            main.n(),
+            fs.n(),
+            fs.n(),
+            main.n(),
+            fs.n(),
+            main.n(),
+            fs.n()
+        )?;
+        writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|")?;
+        for i in 0..q.rows.len() {
+            let (Some(xi), Some(b), Some(a)) =
+                (num(q, i, "xi"), num(q, i, "beta"), num(q, i, "alpha"))
+            else {
+                continue;
+            };
+            let bs = cell(Some(b));
+            let r = find(p, xi, &bs, a);
+            let (fm, ff) = (find(&main.fits, xi, &bs, a), find(&fs.fits, xi, &bs, a));
+            writeln!(
+                s,
+                "| {xi} | {b} | {a} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                pm(r.and_then(|r| ve(p, r, "theta_over_t_r"))),
+                pm(ve(q, i, "theta_over_t_r")),
+                num(q, i, "theta_over_t_r_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                sg(num(q, i, "theta_over_t_r_sigma_vs_predicted")),
+                pm(r.and_then(|r| ve(p, r, "gamma_measured_over_eq12"))),
+                pm(ve(q, i, "gamma_measured_over_eq12")),
+                pm(fm.and_then(|r| ve(&main.fits, r, "d_rs_fit"))),
+                pm(ff.and_then(|r| ve(&fs.fits, r, "d_rs_fit"))),
+            )?;
+        }
+    }
+    // soft engines
+    for soft in &softs {
+        let q = &soft.plateaus;
+        writeln!(
+            s,
+            "\nSoft contacts: {} (`{}`):\n",
+            soft.describe(),
+            Path::new(&soft.dir)
+                .strip_prefix(tables.parent().unwrap_or(Path::new("")))
+                .unwrap_or(Path::new(&soft.dir))
+                .display()
+        )?;
+        writeln!(
+            s,
+            "| ξ | β | α | θ/T_R | predicted | σ | T_R/T_S | σ | Γ̃ meas./Eq. (12) | σ from 1 | D_RS fit [d²] | vs mean field |"
+        )?;
+        writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        for i in 0..q.rows.len() {
+            let (Some(xi), Some(b), Some(a)) =
+                (num(q, i, "xi"), num(q, i, "beta"), num(q, i, "alpha"))
+            else {
+                continue;
+            };
+            let fr = find(&soft.fits, xi, &cell(Some(b)), a);
+            writeln!(
+                s,
+                "| {xi} | {b} | {a} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                pm(ve(q, i, "theta_over_t_r")),
+                num(q, i, "theta_over_t_r_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                sg(num(q, i, "theta_over_t_r_sigma_vs_predicted")),
+                pm(ve(q, i, "t_r_over_t_s")),
+                sg(num(q, i, "t_r_over_t_s_sigma_vs_predicted")),
+                pm(ve(q, i, "gamma_measured_over_eq12")),
+                sg(num(q, i, "gamma_measured_over_eq12_sigma_vs_1")),
+                pm(fr.and_then(|r| ve(&soft.fits, r, "d_rs_fit"))),
+                sg(fr.and_then(|r| num(&soft.fits, r, "d_rs_fit_sigma_vs_exact"))),
+            )?;
+        }
+    }
+    if tables.join("engine_comparison.csv").is_file() {
+        let c = Table::read(&tables.join("engine_comparison.csv"))?;
+        let mut beyond = 0;
+        let mut total = 0;
+        let mut worst: Option<(usize, f64)> = None;
+        if let Some(sig) = c.numbers("difference_sigma") {
+            for (i, v) in sig.iter().enumerate() {
+                if let Some(v) = v {
+                    total += 1;
+                    if v.abs() > 3.0 {
+                        beyond += 1;
+                    }
+                    if worst.is_none_or(|w| v.abs() > w.1.abs()) {
+                        worst = Some((i, *v));
+                    }
+                }
+            }
+        }
+        write!(
+            s,
+            "\nEngine comparison (`tables/engine_comparison.csv`, soft − hard at equal scenes): {beyond} of {total} differences beyond 3σ"
+        )?;
+        if let Some((i, v)) = worst {
+            let col = |k: &str| {
+                c.column(k)
+                    .map(|j| c.rows[i][j].clone())
+                    .unwrap_or_default()
+            };
+            write!(
+                s,
+                "; the largest: {} at ξ = {}, β = {}, α = {} ({}), {} against {} ({v:+.1}σ)",
+                col("quantity"),
+                col("xi"),
+                col("beta"),
+                col("alpha"),
+                col("soft"),
+                col("soft_value"),
+                col("hard_value"),
+            )?;
+        }
+        writeln!(s, ".")?;
+    }
+    writeln!(s, "\n{END}")?;
+    Ok(s)
+}
+
+/// Replace the block between [`BEGIN`] and [`END`] of `doc` by `block` (which holds the
+/// markers); errors when `doc` has no such block.
+pub fn splice(doc: &str, block: &str) -> anyhow::Result<String> {
+    let b = doc
+        .find(BEGIN)
+        .context("no results:begin marker in the document")?;
+    let e = doc[b..]
+        .find(END)
+        .map(|e| b + e + END.len())
+        .context("no results:end marker after results:begin")?;
+    let block = block.strip_suffix('\n').unwrap_or(block);
+    Ok(format!("{}{}{}", &doc[..b], block, &doc[e..]))
+}
+
+/// The README's block, as found (markers included); `None` without one.
+pub fn extract(doc: &str) -> Option<&str> {
+    let b = doc.find(BEGIN)?;
+    let e = doc[b..].find(END)? + b + END.len();
+    Some(&doc[b..e])
+}
+
+/// The engine comparison in long format: for each scene that `hard` and a `soft` set
+/// share, and each quantity (the three plateau ratios, the per-β D_RS fit, the
+/// parameter-free Γ̃ ratio), both values with their errors, the difference soft − hard,
+/// and its significance `difference / √(err_hard² + err_soft²)`.
+pub fn engine_comparison(hard: &TableSet, softs: &[TableSet]) -> Table {
+    let mut t = Table::new([
+        "xi",
+        "beta",
+        "alpha",
+        "quantity",
+        "hard",
+        "hard_n",
+        "hard_seeds",
+        "hard_value",
+        "hard_err",
+        "soft",
+        "soft_n",
+        "soft_seeds",
+        "soft_value",
+        "soft_err",
+        "difference",
+        "difference_err",
+        "difference_sigma",
+    ]);
+    t.comment(format!(
+        "haff {} — engine comparison: hard (event-driven) against soft (spring-dashpot) contacts at equal scenes",
+        env!("CARGO_PKG_VERSION")
+    ));
+    t.comment(format!(
+        "units: {}; ratios dimensionless, d_rs_fit in d^2",
+        crate::units::UNITS_STATEMENT
+    ));
+    t.comment(format!(
+        "method: values and errors (standard errors over seeds) from the plateaus.csv and d_rs_fit.csv of each set; difference = soft - hard; difference_sigma = difference / sqrt(hard_err^2 + soft_err^2); hard: {} ({}); soft: {}",
+        hard.dir,
+        hard.describe(),
+        softs
+            .iter()
+            .map(|s| format!("{} ({})", s.dir, s.describe()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    ));
+    let label = |s: &TableSet| {
+        let d = s.damping();
+        if d.is_empty() {
+            s.engine()
+        } else {
+            format!("{} {d}", s.engine())
+        }
+    };
+    for soft in softs {
+        let q = &soft.plateaus;
+        for i in 0..q.rows.len() {
+            let (Some(xi), Some(b), Some(a)) =
+                (num(q, i, "xi"), num(q, i, "beta"), num(q, i, "alpha"))
+            else {
+                continue;
+            };
+            let bs = cell(Some(b));
+            let Some(h) = find(&hard.plateaus, xi, &bs, a) else {
+                continue;
+            };
+            let pairs: Vec<(&str, Option<(f64, f64)>, Option<(f64, f64)>)> = [
+                "t_r_over_t_s",
+                "theta_over_t_r",
+                "t_r_over_t",
+                "gamma_measured_over_eq12",
+            ]
+            .iter()
+            .map(|k| (*k, ve(&hard.plateaus, h, k), ve(q, i, k)))
+            .chain(std::iter::once((
+                "d_rs_fit",
+                find(&hard.fits, xi, &bs, a).and_then(|r| ve(&hard.fits, r, "d_rs_fit")),
+                find(&soft.fits, xi, &bs, a).and_then(|r| ve(&soft.fits, r, "d_rs_fit")),
+            )))
+            .collect();
+            for (k, hv, sv) in pairs {
+                let (Some(hv), Some(sv)) = (hv, sv) else {
+                    continue;
+                };
+                let d = sv.0 - hv.0;
+                let de = (hv.1 * hv.1 + sv.1 * sv.1).sqrt();
+                t.rows.push(vec![
+                    cell(Some(xi)),
+                    bs.clone(),
+                    cell(Some(a)),
+                    base_name(k).to_string(),
+                    hard.engine(),
+                    hard.n(),
+                    hard.seeds(),
+                    measured(Some(hv.0), Some(hv.1)),
+                    error(Some(hv.1)),
+                    label(soft),
+                    soft.n(),
+                    soft.seeds(),
+                    measured(Some(sv.0), Some(sv.1)),
+                    error(Some(sv.1)),
+                    measured(Some(d), Some(de)),
+                    error(Some(de)),
+                    if de > 0.0 {
+                        format!("{:.2}", d / de)
+                    } else {
+                        String::new()
+                    },
+                ]);
+            }
+        }
+    }
+    t
+}

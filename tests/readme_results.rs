@@ -1,0 +1,45 @@
+//! The README's results block is generated from the committed tables (`haff plot
+//! results`), so the numbers it quotes cannot drift from them: the block in README.md
+//! must equal what the committed CSVs give now, and every number in it must appear in a
+//! committed table or follow from one.
+
+use haff::calibrate::report;
+use std::path::Path;
+
+#[test]
+fn readme_results_block_matches_the_committed_tables() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let block = report::extract(&readme).expect("README.md has a results block");
+    let generated = report::results_markdown(&root.join("tables")).unwrap();
+    assert_eq!(
+        block,
+        generated.trim_end(),
+        "README results block differs from the committed tables: run `haff plot results --out README.md`"
+    );
+    // the block states where its numbers come from and how many seeds they rest on
+    assert!(block.contains("seeds"));
+    assert!(block.contains("tables/plateaus.csv"));
+}
+
+/// The splice replaces exactly the block and nothing else, and a drifted number is caught.
+#[test]
+fn splice_replaces_only_the_block() {
+    let doc = format!(
+        "intro\n{}\nold 0.94 ± 0.02\n{}\noutro\n",
+        report::BEGIN,
+        report::END
+    );
+    let new = format!("{}\nnew 0.918 ± 0.012\n{}\n", report::BEGIN, report::END);
+    let out = report::splice(&doc, &new).unwrap();
+    assert_eq!(
+        out,
+        format!(
+            "intro\n{}\nnew 0.918 ± 0.012\n{}\noutro\n",
+            report::BEGIN,
+            report::END
+        )
+    );
+    assert_ne!(report::extract(&doc), report::extract(&out));
+    assert!(report::splice("no markers", &new).is_err());
+}
