@@ -5,9 +5,11 @@
 
 mod svg_support;
 
+use haff::calibrate::Grid;
+use haff::calibrate::calibration::Predictions;
 use haff::calibrate::figures;
 use haff::calibrate::runner::MeanFieldRunner;
-use haff::calibrate::sweep::{Grid, Predictions, run_scenes};
+use haff::calibrate::sweep::run_scenes;
 use haff::plot::{self, Figure, Key, Legend, Paint, Panel, Series, Style};
 use haff::table::Table;
 use std::path::{Path, PathBuf};

@@ -8,9 +8,11 @@
 //! the prediction of a series in its colour, the DEM as the mean over seeds with a band of
 //! ±1 standard deviation of the seeds, time in Haff's τ.
 
+use super::calibration::{Calibration, Predictions};
 use super::fit::{gamma_o, number_density};
 use super::runner::SceneSpec;
-use super::sweep::{Calibration, DONE_MARKER, LoadedRun, Predictions, fit_table, plateau_table};
+use super::sweep::{DONE_MARKER, LoadedRun};
+use super::tables::{fit_table, plateau_table};
 use super::timeseries::{Ratio, Timeseries};
 use crate::geometry::Rod;
 use crate::plot::{self, Figure, Key, Legend, LegendPlace, Paint, Panel, Series, Share, Style};
@@ -85,7 +87,7 @@ pub fn header_value(t: &Table, key: &str) -> Option<String> {
 }
 
 /// Every finished run under `runs` (marker `calibrate.done`), in the order of
-/// [`super::sweep::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
+/// [`super::grid::Grid::scenes`] (by α, ξ, β, seed; then N, η, end temperature),
 /// optionally only those with `n` particles and the given damping.
 pub fn scan_runs(
     runs: &Path,
@@ -111,7 +113,7 @@ pub fn scan_runs(
     Ok(v)
 }
 
-/// Order runs as [`super::sweep::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
+/// Order runs as [`super::grid::Grid::scenes`] does for sorted grids: by α, ξ, β, seed,
 /// then N, η, end temperature (numerically, unlike directory names).
 pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
     let key = |s: &SceneSpec| {
