@@ -712,7 +712,8 @@ fn plateau_points(t: &Table) -> anyhow::Result<Vec<PlateauPoint>> {
 }
 
 /// The summary figure the paper lacks: each plateau ratio (`T_R/T_S`, `θ/T_R`, `T_R/T`) and
-/// the parameter-free test `Γ̃_measured / Γ̃_Eq.(12)` against ξ, one column of panels per α,
+/// the parameter-free test `Γ̃_measured / Γ̃_Eq.(12)` (drawn as the cooling rate
+/// ζ = (1−α²)Γ̃, the same ratio: fonts lack a combining tilde) against ξ, one column of panels per α,
 /// colour by β: DEM points with error bars (standard errors over seeds) and the predicted
 /// cooling state of `haff hcs` as curves in the same colours (equipartition, and 1 for
 /// the Γ̃ ratio, in grey). Where the mean field holds the points sit on their curves.
@@ -735,7 +736,7 @@ pub fn plateau_summary(
         ("T_R/T_S", Some(Ratio::TrOverTs)),
         ("θ/T_R", Some(Ratio::ThetaOverTr)),
         ("T_R/T", Some(Ratio::TrOverT)),
-        ("Γ̃ measured / Γ̃ Eq. (12)", None),
+        ("cooling rate ζ measured / Eq. (12)", None),
     ];
     let engine = header_value(plateaus, "engine")
         .map(|e| e.split([';', '(']).next().unwrap_or("").trim().to_string())

@@ -29,13 +29,13 @@ pub struct Grid {
 
 impl Grid {
     /// The paper's grid (Sec. IV): ξ ∈ {1.25, 1.5, 2, 2.5, 3, 3.5, 4}, β ∈ {0.25, 0.5,
-    /// 0.75, 1}, α ∈ {0.9, 0.95}, 4 seeds, N = 4096, η = 0.007, down to T/T(0) = 0.01.
+    /// 0.75, 1}, α ∈ {0.9, 0.95}, 8 seeds (the fewest that make a standard error worth quoting), N = 4096, η = 0.007, down to T/T(0) = 0.01.
     pub fn paper() -> Self {
         Grid {
             xi: vec![1.25, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0],
             beta: vec![0.25, 0.5, 0.75, 1.0],
             alpha: vec![0.9, 0.95],
-            seeds: 4,
+            seeds: 8,
             n: 4096,
             eta: 0.007,
             damping: Damping::ContactMass,

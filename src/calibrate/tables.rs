@@ -51,7 +51,7 @@ pub fn engine_description(engine: &str) -> String {
     if what.is_empty() {
         engine.to_string()
     } else {
-        format!("{engine} ({what})")
+        format!("{engine} — {what}")
     }
 }
 

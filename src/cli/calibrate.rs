@@ -51,7 +51,7 @@ pub struct CalibrateArgs {
     /// Run nothing: join the finished runs of the whole grid into tables and figures.
     #[arg(long)]
     pub merge: bool,
-    /// Seeds per scene (>= 1; default 4, quick 2).
+    /// Seeds per scene (>= 1; default 8, quick 2).
     #[arg(long, value_parser = parse::count)]
     pub seeds: Option<u64>,
     /// Particles per scene (>= 2; default 4096, quick 512).
