@@ -301,7 +301,7 @@ fn committed_table_figures_regenerate_byte_for_byte() {
         "--out".into(),
         out("fig7.svg"),
     ];
-    for d in ["soft", "reduced-mass"] {
+    for d in haff::calibrate::report::OTHER_SETS {
         let p = root.join("tables").join(d).join("d_rs_fit.csv");
         if p.is_file() {
             fig7.extend(["--fits".into(), p.display().to_string()]);

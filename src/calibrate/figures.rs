@@ -566,11 +566,20 @@ pub type FitSet = (String, Vec<FitPoint>);
 /// The label of a fit table for Fig. 7: its `# engine:` and `# N:` header values.
 pub fn fit_set_label(t: &Table) -> String {
     let engine = header_value(t, "engine").unwrap_or_else(|| "DEM".into());
-    let engine = engine
+    let mut engine = engine
         .split([' ', ';', '('])
         .next()
         .unwrap_or("DEM")
         .to_string();
+    // the soft engine's damping model tells its two tables apart
+    if engine == "soft"
+        && let Some(d) = header_value(t, "grid").and_then(|g| {
+            g.split(';')
+                .find_map(|kv| kv.trim().strip_prefix("damping = ").map(String::from))
+        })
+    {
+        engine = format!("soft {d}");
+    }
     match header_value(t, "N") {
         Some(n) => format!("{engine}, N = {n}"),
         None => engine,

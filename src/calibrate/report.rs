@@ -14,6 +14,16 @@ use anyhow::Context;
 use std::fmt::Write;
 use std::path::Path;
 
+/// Further table sets reported beside the main one, when present (directories under
+/// `tables/`).
+pub const OTHER_SETS: [&str; 5] = [
+    "soft",
+    "reduced-mass",
+    "event",
+    "event-n4096",
+    "event-n32768",
+];
+
 /// Marker lines around the generated block in the README.
 pub const BEGIN: &str = "<!-- results:begin (generated from tables/ by `haff plot results --out README.md`; do not edit) -->";
 /// End marker.
@@ -150,11 +160,11 @@ fn pct(x: f64) -> String {
 /// The README's results block (between [`BEGIN`] and [`END`], both included) from the
 /// tables under `tables`: the main sweep in `tables/`, the finite-size check in
 /// `tables/finite-size/`, the soft engine in `tables/soft/` and `tables/reduced-mass/`,
-/// the comparison in `tables/engine_comparison.csv`.
+/// the other sets of [`OTHER_SETS`], the comparison in `tables/engine_comparison.csv`.
 pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
     let main = TableSet::read(tables).context("the main calibration tables")?;
     let fsize = TableSet::read_if_present(&tables.join("finite-size"))?;
-    let softs: Vec<TableSet> = ["soft", "reduced-mass"]
+    let softs: Vec<TableSet> = OTHER_SETS
         .iter()
         .filter_map(|d| TableSet::read_if_present(&tables.join(d)).transpose())
         .collect::<anyhow::Result<_>>()?;
@@ -334,7 +344,7 @@ pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
         let q = &soft.plateaus;
         writeln!(
             s,
-            "\nSoft contacts: {} (`{}`):\n",
+            "\nAlso: {} (`{}`):\n",
             soft.describe(),
             Path::new(&soft.dir)
                 .strip_prefix(tables.parent().unwrap_or(Path::new("")))
@@ -388,7 +398,7 @@ pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
         }
         write!(
             s,
-            "\nEngine comparison (`tables/engine_comparison.csv`, soft − hard at equal scenes): {beyond} of {total} differences beyond 3σ"
+            "\nEngine comparison (`tables/engine_comparison.csv`, soft − hard at equal scenes and N): {beyond} of {total} differences beyond 3σ"
         )?;
         if let Some((i, v)) = worst {
             let col = |k: &str| {

@@ -82,6 +82,7 @@ pub fn fit_table(c: &Calibration) -> Table {
         "d_rs_seed_err [d^2]",
         "d_rs_joint_fit [d^2]",
         "d_rs_exact [d^2]",
+        "d_rs_fit_sigma_vs_exact",
         "d_rr [d^2]",
         "d_rs_fit_over_exact",
         "d_rs_fit_over_a_ss",
@@ -115,6 +116,7 @@ pub fn fit_table(c: &Calibration) -> Table {
             error(f.seed_error),
             measured(f.fit.map(|x| x.d_rs), f.fit.map(|x| x.curvature_error)),
             theory(f.d_rs_exact),
+            sig(sigma(d, Some(f.d_rs_exact), f.error())),
             theory(f.d_rr),
             measured(
                 d.map(|d| d / f.d_rs_exact),

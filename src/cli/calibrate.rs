@@ -230,12 +230,12 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         }
     }
     for f in cal.fits.iter().filter(|f| f.beta.is_none()) {
-        match (f.fit, f.error()) {
+        match (f.value(), f.error()) {
             (Some(fit), Some(err)) => println!(
                 "xi = {}, alpha = {}: D_RS fit = {} d^2 (mean field {:.6} d^2, D_RR {:.6} d^2)",
                 f.xi,
                 f.alpha,
-                super::format::with_error(fit.d_rs, err),
+                super::format::with_error(fit, err),
                 f.d_rs_exact,
                 f.d_rr
             ),
