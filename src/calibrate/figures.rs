@@ -745,7 +745,7 @@ pub fn plateau_summary(
         ("T_R/T_S", Some(Ratio::TrOverTs)),
         ("θ/T_R", Some(Ratio::ThetaOverTr)),
         ("T_R/T", Some(Ratio::TrOverT)),
-        ("cooling rate ζ measured / Eq. (12)", None),
+        ("ζ measured / ζ Eq. (12)", None),
     ];
     let engine = header_value(plateaus, "engine")
         .map(|e| e.split([';', '(']).next().unwrap_or("").trim().to_string())
@@ -800,7 +800,7 @@ pub fn plateau_summary(
             panels.push(Panel {
                 title: format!("{label}, α = {alpha}"),
                 x_label: "aspect ratio ξ (dimensionless)".into(),
-                y_label: format!("{label} (dimensionless)"),
+                y_label: label.to_string(),
                 x_log: false,
                 y_log: false,
                 series,
