@@ -266,7 +266,9 @@ fn tick(v: f64, log: bool, log_span: f64) -> String {
 }
 
 fn err(e: impl std::fmt::Display) -> HaffError {
-    HaffError::Numerical(format!("drawing SVG: {e}"))
+    HaffError::Drawing {
+        reason: e.to_string(),
+    }
 }
 
 /// Estimated width of `text` in a sans-serif font of `size` px ([`GLYPH_WIDTH_EM`]).
@@ -459,7 +461,7 @@ pub fn render(fig: &Figure) -> Result<String> {
         .iter()
         .find(|l| l.entries.len() > MAX_LEGEND_ENTRIES)
     {
-        return Err(HaffError::Numerical(format!(
+        return Err(err(format!(
             "figure '{}': a legend with {} entries (at most {MAX_LEGEND_ENTRIES})",
             fig.title,
             l.entries.len()
@@ -473,10 +475,9 @@ pub fn render(fig: &Figure) -> Result<String> {
         .iter()
         .position(|r| !(r.0.is_finite() && r.2.is_finite()))
     {
-        return Err(HaffError::Numerical(format!(
-            "figure '{}', panel '{}' has no data to draw",
-            fig.title, fig.panels[k].title
-        )));
+        return Err(HaffError::EmptyFigure {
+            title: format!("{}, panel '{}'", fig.title, fig.panels[k].title),
+        });
     }
     let ranges: Vec<Range> = (0..fig.panels.len())
         .map(|k| match fig.share {

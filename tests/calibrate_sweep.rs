@@ -4,6 +4,7 @@
 //! input with one line and status 2.
 
 mod support;
+use support::one_message;
 
 use haff::calibrate::analysis::AnalysisOptions;
 use haff::calibrate::figures;
@@ -106,7 +107,31 @@ fn quick_sweep_writes_tables_and_figures() {
         fit.columns.iter().any(|c| c == "d_rs_fit [d^2]"),
         "units in brackets"
     );
-    // per (ξ, α): one 'all' row and one per β
+    // pandas-clean (issue 12): every cell of d_rs_fit.csv is a number or empty (pooled rows
+    // have pooled = 1 and an empty beta), counts are integers
+    let pooled = fit
+        .column("pooled")
+        .expect("d_rs_fit.csv has a pooled column");
+    for row in &fit.rows {
+        for (c, v) in fit.columns.iter().zip(row) {
+            assert!(
+                v.is_empty() || v.parse::<f64>().is_ok(),
+                "{c} = '{v}' is not a number"
+            );
+        }
+        for c in ["seeds", "points", "pooled"] {
+            let v = &row[fit.column(c).unwrap()];
+            assert!(
+                v.is_empty() || v.parse::<u64>().is_ok(),
+                "{c} = '{v}' is not an integer"
+            );
+        }
+        assert_eq!(
+            row[pooled] == "1",
+            row[fit.column("beta").unwrap()].is_empty()
+        );
+    }
+    // per (ξ, α): one pooled row and one per β
     assert_eq!(
         fit.rows.len(),
         grid.xi.len() * grid.alpha.len() * (1 + grid.beta.len())
@@ -295,9 +320,9 @@ struct FailAfter<'a> {
 }
 
 impl SceneRunner for FailAfter<'_> {
-    fn run(&self, scene: &SceneSpec, dir: &Path) -> anyhow::Result<()> {
+    fn run(&self, scene: &SceneSpec, dir: &Path) -> Result<(), haff::calibrate::RunnerError> {
         if self.count.fetch_add(1, Ordering::SeqCst) >= self.limit {
-            anyhow::bail!("interrupted");
+            return Err("interrupted".into());
         }
         self.inner.run(scene, dir)
     }
@@ -448,7 +473,7 @@ fn cli_shard_merge_and_bad_input() {
         let o = haff(&args, d);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(one_message(&err), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
     let o = haff(

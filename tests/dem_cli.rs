@@ -2,6 +2,7 @@
 //! exit with status 2; a short run writes the time series and run.json.
 
 mod support;
+use support::one_message;
 
 /// Exit status and standard error of `haff args`.
 fn haff(args: &[&str]) -> (i32, String) {
@@ -33,7 +34,7 @@ fn bad_scenes_give_one_line_errors() {
         a.extend(args.iter());
         let (code, err) = haff(&a);
         assert_eq!(code, 2, "{args:?}: exit {code}, {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(one_message(&err), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
 }
@@ -59,7 +60,28 @@ fn short_run_writes_timeseries_and_run_json() {
         "cpu",
     ]);
     assert_eq!(code, 0, "{err}");
-    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let raw = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let csv = raw.clone();
+    // provenance first: program, commit, seed, scene (issue 12), then the units
+    let comments: Vec<&str> = csv.lines().take_while(|l| l.starts_with('#')).collect();
+    assert!(comments[0].starts_with(&format!("# haff {} (commit ", env!("CARGO_PKG_VERSION"))));
+    assert!(
+        comments.iter().any(|c| c.starts_with("# seed: ")),
+        "{comments:?}"
+    );
+    assert!(
+        comments.iter().any(|c| c.starts_with("# scene: {")),
+        "{comments:?}"
+    );
+    assert!(
+        comments.iter().any(|c| c.contains("3 k_B T")),
+        "{comments:?}"
+    );
+    let csv: String = csv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let first: Vec<&str> = header
         .iter()
@@ -96,7 +118,7 @@ fn short_run_writes_timeseries_and_run_json() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(
         std::fs::read_to_string(out.join("timeseries.csv")).unwrap(),
-        csv
+        raw
     );
     assert!(json["backend_work"]["steps"].as_u64().unwrap() > 0);
 }
@@ -127,10 +149,10 @@ fn snapshots_are_extended_xyz() {
     assert_eq!(lines[0], "64");
     assert_eq!(lines.len(), 66);
     assert!(lines[1].contains("Lattice=") && lines[1].contains("orientation:R:4"));
-    // species, pos 3, velo 3, quaternion 4, aspherical shape 3, radius: 15 columns
-    assert_eq!(lines[2].split_whitespace().count(), 15);
+    // species, pos 3, mass, velo 3, momenta 3, quaternion 4, aspherical shape 3, radius: 19
+    assert_eq!(lines[2].split_whitespace().count(), 19);
     assert_eq!(
-        lines.iter().skip(2).filter(|l| l.starts_with('R')).count(),
+        lines.iter().skip(2).filter(|l| l.starts_with("C ")).count(),
         32
     );
 }

@@ -8,7 +8,7 @@ use haff::theory::hcs::{self, HcsOptions};
 use haff::theory::partial;
 use haff::theory::{Method, Temperatures};
 
-use support::haff;
+use support::{haff, one_message};
 
 const Q: Method = Method::Quadrature { rel_tol: 1e-12 };
 
@@ -74,7 +74,7 @@ fn hcs_cli_json_and_bad_input() {
         let o = haff(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(one_message(&err), "{err}");
         assert!(err.contains(flag) && !err.contains("panicked"), "{err}");
     }
 }
@@ -163,10 +163,7 @@ fn evolve_cli_writes_the_dem_columns() {
         let o = haff(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(flag) && err.trim().lines().count() == 1,
-            "{err}"
-        );
+        assert!(err.contains(flag) && one_message(&err), "{err}");
     }
 }
 
@@ -211,8 +208,5 @@ fn rates_at_cli_prints_the_library_rates() {
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        err.contains("--rates-at") && err.trim().lines().count() == 1,
-        "{err}"
-    );
+    assert!(err.contains("--rates-at") && one_message(&err), "{err}");
 }

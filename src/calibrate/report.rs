@@ -117,10 +117,16 @@ fn num(t: &Table, row: usize, key: &str) -> Option<f64> {
 /// The row of `t` at (ξ, β, α) (β matched as text for `all`).
 fn find(t: &Table, xi: f64, beta: &str, alpha: f64) -> Option<usize> {
     let (x, a, b) = (t.numbers("xi")?, t.numbers("alpha")?, t.column("beta")?);
+    let pooled = t.column("pooled");
     (0..t.rows.len()).find(|&i| {
-        x[i] == Some(xi)
-            && a[i] == Some(alpha)
-            && (t.rows[i][b] == beta || t.rows[i][b].parse::<f64>().ok() == beta.parse().ok())
+        let row = &t.rows[i];
+        let beta_ok = match (beta, pooled) {
+            // the fit over every β: `pooled = 1` (or `beta = all` in older tables)
+            ("all", Some(p)) => row[p] == "1",
+            (_, Some(p)) => row[p] != "1" && row[b].parse::<f64>().ok() == beta.parse().ok(),
+            (_, None) => row[b] == beta || row[b].parse::<f64>().ok() == beta.parse().ok(),
+        };
+        x[i] == Some(xi) && a[i] == Some(alpha) && beta_ok
     })
 }
 

@@ -1,6 +1,6 @@
 //! `haff calibrate`: run a grid of DEM scenes (reusing finished runs, resuming unfinished
 //! ones, one shard at a time if asked), then fit `D_RS(ξ)`, find the plateaus and write
-//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; THEORY.md §5, §7).
+//! `d_rs_fit.csv`, `plateaus.csv` and the figures (paper Sec. IV; theory notes [§5](crate::theory::notes::cooling), [§7](crate::theory::notes::simulation)).
 
 use super::parse;
 use crate::HaffError;
@@ -13,15 +13,6 @@ use crate::calibrate::{sweep, tables};
 use crate::dem::state::Damping;
 use std::io::IsTerminal;
 use std::path::PathBuf;
-
-/// Contact damping model (`haff dem --damping`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DampingChoice {
-    /// γ from the contact's own effective mass (the kinetic theory's model).
-    ContactMass,
-    /// γ from the reduced mass m/2 for every contact (the paper's choice).
-    ReducedMass,
-}
 
 /// Which simulator produces the cooling histories.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -73,8 +64,8 @@ pub struct CalibrateArgs {
     #[arg(long, value_parser = parse::positive)]
     pub until_temperature: Option<f64>,
     /// Contact damping model of the DEM.
-    #[arg(long, value_enum, default_value_t = DampingChoice::ContactMass)]
-    pub damping: DampingChoice,
+    #[arg(long, value_enum, default_value_t = Damping::ContactMass)]
+    pub damping: Damping,
     /// Simulator.
     #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
     pub runner: RunnerChoice,
@@ -145,12 +136,44 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
         }
         g.until_temperature = t;
     }
-    g.damping = match a.damping {
-        DampingChoice::ContactMass => Damping::ContactMass,
-        DampingChoice::ReducedMass => Damping::ReducedMass,
-    };
+    g.damping = a.damping;
     grid::check_grid(&g)?;
     Ok(g.normalized())
+}
+
+/// The batch-log line for a finished scene: UTC time, `done/total`, the scene, how long
+/// it took (or `reused`), the elapsed time and the ETA (the mean time of the scenes run
+/// so far times the scenes left, as if every one left must run).
+pub fn scene_log_line(
+    done: usize,
+    total: usize,
+    scene: &str,
+    reused: bool,
+    scene_s: f64,
+    elapsed_s: f64,
+    ran: usize,
+) -> String {
+    let what = if reused {
+        "reused (finished earlier)".to_string()
+    } else {
+        format!("ran in {scene_s:.1} s")
+    };
+    let eta = if done == total {
+        "done".to_string()
+    } else if ran == 0 {
+        "ETA unknown".to_string()
+    } else {
+        let left = elapsed_s / ran as f64 * (total - done) as f64;
+        format!(
+            "ETA {}",
+            humantime::format_duration(std::time::Duration::from_secs(left.round() as u64))
+        )
+    };
+    format!(
+        "haff calibrate: {} scene {done}/{total} {scene} {what}; elapsed {:.1} s; {eta}",
+        humantime::format_rfc3339_seconds(std::time::SystemTime::now()),
+        elapsed_s
+    )
 }
 
 /// Run `haff calibrate`.
@@ -182,12 +205,39 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
             b
         });
         let start = std::time::Instant::now();
-        let rep = sweep::run_scenes(&scenes, runner.as_ref(), &a.runs, &mut |_, _, s, _| {
-            if let Some(b) = &bar {
-                b.set_message(s.dir_name());
-                b.inc(1);
-            }
-        });
+        let mut last = start;
+        let mut ran = 0usize;
+        let rep = sweep::run_scenes(
+            &scenes,
+            runner.as_ref(),
+            &a.runs,
+            &mut |done, total, s, reused| {
+                let now = std::time::Instant::now();
+                if !reused {
+                    ran += 1;
+                }
+                match &bar {
+                    Some(b) => {
+                        b.set_message(s.dir_name());
+                        b.inc(1);
+                    }
+                    // No terminal (a batch log): one line per finished scene.
+                    None => eprintln!(
+                        "{}",
+                        scene_log_line(
+                            done,
+                            total,
+                            &s.dir_name(),
+                            reused,
+                            (now - last).as_secs_f64(),
+                            (now - start).as_secs_f64(),
+                            ran,
+                        )
+                    ),
+                }
+                last = now;
+            },
+        );
         if let Some(b) = &bar {
             b.finish_and_clear();
         }

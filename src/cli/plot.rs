@@ -1,7 +1,6 @@
 //! `haff plot <kind>`: one SVG figure from the committed tables and the run outputs
 //! alone (paper Figs. 3–7, and the calculator's speed against error).
 
-use super::calibrate::DampingChoice;
 use crate::calibrate::calibration::Predictions;
 use crate::calibrate::{figures, report};
 use crate::dem::state::Damping;
@@ -36,6 +35,8 @@ pub struct PlotArgs {
     pub kind: Kind,
     /// Output: an .svg file (collapse, d-coefficients, speed-error) or a directory (ratios).
     /// Default: tables/figures/<standard name>.
+    // the doc comment is clap's help text: "<standard name>" is a placeholder, not HTML
+    #[allow(rustdoc::invalid_html_tags)]
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Directory of the tables (d_rs_fit.csv, speed_vs_error.csv).
@@ -49,7 +50,7 @@ pub struct PlotArgs {
     pub n: Option<u64>,
     /// Only runs with this damping model.
     #[arg(long, value_enum)]
-    pub damping: Option<DampingChoice>,
+    pub damping: Option<Damping>,
     /// Table directories of soft-contact sweeps for `comparison` (repeatable).
     #[arg(long)]
     pub against: Vec<PathBuf>,
@@ -67,13 +68,26 @@ pub struct PlotArgs {
     pub theory: Vec<PathBuf>,
 }
 
+/// A figure's file name must end in `.svg` (haff draws SVG only): any other extension is
+/// refused rather than given SVG content under a misleading name.
+pub fn check_svg(out: &std::path::Path) -> Result<(), crate::HaffError> {
+    match out.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("svg") => Ok(()),
+        _ => Err(crate::HaffError::range(
+            "--out",
+            out.display(),
+            "figures are SVG: give a file name ending in .svg (convert with e.g. rsvg-convert for PNG or PDF)",
+        )),
+    }
+}
+
 /// Run `haff plot`.
 pub fn run(a: PlotArgs) -> anyhow::Result<()> {
+    if let (Some(out), false) = (&a.out, a.kind == Kind::Ratios) {
+        check_svg(out)?;
+    }
     let fig_dir = a.tables.join("figures");
-    let damping = a.damping.map(|d| match d {
-        DampingChoice::ContactMass => Damping::ContactMass,
-        DampingChoice::ReducedMass => Damping::ReducedMass,
-    });
+    let damping = a.damping;
     match a.kind {
         Kind::Collapse => {
             let out = a.out.unwrap_or_else(|| fig_dir.join("fig6_collapse.svg"));

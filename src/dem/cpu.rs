@@ -264,9 +264,9 @@ impl CpuSystem {
         let nr = state.n_rods();
         let ns = state.n_spheres;
         if ns + nr != n || state.vel.len() != n || state.omega.len() != nr {
-            return Err(HaffError::Numerical(
-                "inconsistent DEM state: array lengths differ".into(),
-            ));
+            return Err(HaffError::StateShape {
+                what: "inconsistent DEM state",
+            });
         }
         let mut s = Self::bare(model, ns, skin);
         s.pos = state.pos.clone();
@@ -346,9 +346,9 @@ impl CpuSystem {
             || s.omega.len() != s.axis.len()
             || s.torque.len() != s.axis.len()
         {
-            return Err(HaffError::Numerical(
-                "corrupt checkpoint: array lengths differ".into(),
-            ));
+            return Err(HaffError::StateShape {
+                what: "corrupt checkpoint",
+            });
         }
         s.collisions = c.collisions;
         s.last_contacts = c.last_contacts;
@@ -414,7 +414,7 @@ impl CpuSystem {
         }
     }
 
-    /// Multiply every velocity and angular velocity by `c` (THEORY.md §7 rescaling).
+    /// Multiply every velocity and angular velocity by `c` (theory notes [§7](crate::theory::notes::simulation) rescaling).
     pub fn rescale(&mut self, c: f64) {
         self.vel.par_iter_mut().with_min_len(CHUNK).for_each(|v| {
             for x in v.iter_mut() {
