@@ -83,7 +83,13 @@ pub fn check_svg(out: &std::path::Path) -> Result<(), crate::HaffError> {
 
 /// Run `haff plot`.
 pub fn run(a: PlotArgs) -> anyhow::Result<()> {
-    if let (Some(out), false) = (&a.out, a.kind == Kind::Ratios) {
+    if let (Some(out), false) = (
+        &a.out,
+        matches!(
+            a.kind,
+            Kind::Ratios | Kind::Collapse | Kind::Results | Kind::Comparison
+        ),
+    ) {
         check_svg(out)?;
     }
     let fig_dir = a.tables.join("figures");
