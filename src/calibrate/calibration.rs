@@ -6,8 +6,8 @@ use super::analysis::{AnalysisOptions, curve};
 use super::error::{CalibrateError, Result};
 use super::fit::{DrsFit, fit_d_rs, gamma_o};
 use super::grid::Grid;
-use super::plateau::combine_seeds;
-use super::stats::{mean, std_dev};
+use super::plateau::{SeedMean, combine_seeds};
+use super::stats::{mean, std_error};
 use super::sweep::LoadedRun;
 use super::timeseries::Ratio;
 use crate::geometry::Rod;
@@ -86,7 +86,9 @@ pub struct FitRow {
     pub seeds: usize,
     /// The fit of all seeds together (`None` when D_RS is not constrained, β = 1).
     pub fit: Option<DrsFit>,
-    /// Standard error of `D_RS` from the spread of the per-seed fits (units `d²`).
+    /// The fits of each seed alone (units `d²`).
+    pub per_seed: Vec<f64>,
+    /// Standard error of the mean of the per-seed fits (units `d²`; two seeds or more).
     pub seed_error: Option<f64>,
     /// Exact mean-field `D_RS` (closed form, units `d²`).
     pub d_rs_exact: f64,
@@ -95,14 +97,22 @@ pub struct FitRow {
 }
 
 impl FitRow {
-    /// The reported uncertainty: the larger of the seed spread and the curvature error
-    /// (the curvature error alone with one seed).
+    /// The reported `D_RS` (units `d²`): the mean of the per-seed fits (two seeds or more),
+    /// else the joint fit.
+    pub fn value(&self) -> Option<f64> {
+        self.fit?;
+        Some(if self.per_seed.len() >= 2 {
+            mean(&self.per_seed)
+        } else {
+            self.fit?.d_rs
+        })
+    }
+
+    /// The reported uncertainty: the standard error of the mean of the per-seed fits (the
+    /// seeds are independent); the curvature error of the joint fit for a single seed.
     pub fn error(&self) -> Option<f64> {
         let f = self.fit?;
-        Some(
-            self.seed_error
-                .map_or(f.curvature_error, |s| s.max(f.curvature_error)),
-        )
+        Some(self.seed_error.unwrap_or(f.curvature_error))
     }
 }
 
@@ -118,8 +128,8 @@ pub struct PlateauRow {
     /// Seeds.
     pub seeds: usize,
     /// Per ratio ([`Ratio::ALL`] order): `None` when undefined for β, `Some(None)` for
-    /// "no plateau" in some seed, else `(mean, error, latest start)`.
-    pub ratios: Vec<Option<Option<(f64, f64, f64)>>>,
+    /// "no plateau" in some seed, else the mean over seeds.
+    pub ratios: Vec<Option<Option<SeedMean>>>,
     /// Per ratio: predicted value from [`Predictions`], when given.
     pub predicted: Vec<Option<f64>>,
     /// Earliest end of the homogeneous state over the seeds (`d √(m/T(0))`).
@@ -131,6 +141,9 @@ pub struct PlateauRow {
     pub gamma_measured: Option<(f64, f64)>,
     /// `Γ̃` of Eq. (12) at the measured plateau ratios (units `d²`).
     pub gamma_eq12: Option<f64>,
+    /// The parameter-free test: per seed, measured `Γ̃` over Eq. (12) at that seed's own
+    /// plateau ratios; mean and standard error over seeds.
+    pub gamma_ratio: Option<(f64, f64)>,
     /// `Γ̃_o` of Eq. (15) with exact `D_RR`, `D_RS` (units `d²`).
     pub gamma_o_exact: f64,
 }
@@ -144,6 +157,10 @@ pub struct Calibration {
     pub options: AnalysisOptions,
     /// Runner name (for headers).
     pub runner: String,
+    /// The engines of the runs (joined by `+` when they differ).
+    pub engine: String,
+    /// Total wall time of the runs as their `run.json` reports it (seconds), when known.
+    pub wall_seconds: Option<f64>,
     /// `d_rs_fit.csv` rows.
     pub fits: Vec<FitRow>,
     /// `plateaus.csv` rows.
@@ -192,14 +209,15 @@ pub fn calibrate(
                         fit_d_rs(&c, d_rr, d_rs_exact).ok().map(|f| f.d_rs)
                     })
                     .collect();
-                let seed_error = (fit.is_some() && per_seed.len() >= 2)
-                    .then(|| std_dev(&per_seed) / (per_seed.len() as f64).sqrt());
+                let seed_error =
+                    (fit.is_some() && per_seed.len() >= 2).then(|| std_error(&per_seed));
                 FitRow {
                     xi,
                     alpha,
                     beta,
                     seeds: grid.seeds as usize,
                     fit,
+                    per_seed,
                     seed_error,
                     d_rs_exact,
                     d_rr,
@@ -209,7 +227,7 @@ pub fn calibrate(
             for &beta in &grid.beta {
                 fits.push(fit_row(Some(beta)));
                 let runs = of(Some(beta));
-                let ratios: Vec<Option<Option<(f64, f64, f64)>>> = (0..3)
+                let ratios: Vec<Option<Option<SeedMean>>> = (0..3)
                     .map(|k| {
                         let ps: Option<Vec<_>> =
                             runs.iter().map(|r| r.analysis.plateaus[k]).collect();
@@ -224,27 +242,49 @@ pub fn calibrate(
                     .iter()
                     .filter_map(|r| r.analysis.gamma_measured)
                     .collect();
+                // the seeds are independent: standard error of their mean (the regression
+                // error of a single run when there is one)
                 let gamma_measured = (!gm.is_empty() && gm.len() == runs.len()).then(|| {
-                    let k = gm.len() as f64;
                     let vals: Vec<f64> = gm.iter().map(|g| g.0).collect();
-                    let rms = (gm.iter().map(|g| g.1 * g.1).sum::<f64>() / k).sqrt() / k.sqrt();
-                    let spread = if gm.len() >= 2 {
-                        std_dev(&vals) / k.sqrt()
+                    let e = if gm.len() >= 2 {
+                        std_error(&vals)
                     } else {
-                        0.0
+                        gm[0].1
                     };
-                    (mean(&vals), spread.max(rms))
+                    (mean(&vals), e)
                 });
-                let value = |k: usize| ratios[k].flatten().map(|v| v.0);
-                let temps = if beta >= 1.0 {
-                    value(1).map(|th| (1.0, 1.0, th))
-                } else {
-                    value(0).zip(value(1)).map(|(r1, r2)| (1.0, r1, r1 * r2))
+                // Eq. (12) at plateau ratios (T_R/T_S, θ/T_R), T_S = 1 (Γ̃ depends on ratios only)
+                let eq12 = |r1: Option<f64>, r2: Option<f64>| -> Option<f64> {
+                    let (a, b, c) = if beta >= 1.0 {
+                        (1.0, 1.0, r2?)
+                    } else {
+                        (1.0, r1?, r1? * r2?)
+                    };
+                    let t = Temperatures::new(a, b, c).ok()?;
+                    cooling::gamma_tilde_eq12(&rod, beta, &t, q)
+                        .ok()
+                        .map(|g| g.value)
                 };
-                let gamma_eq12 = temps
-                    .and_then(|(a, b, c)| Temperatures::new(a, b, c).ok())
-                    .and_then(|t| cooling::gamma_tilde_eq12(&rod, beta, &t, q).ok())
-                    .map(|g| g.value);
+                let value = |k: usize| ratios[k].flatten().map(|v| v.mean);
+                let gamma_eq12 = eq12(value(0), value(1));
+                let per_seed_ratio: Option<Vec<f64>> = runs
+                    .iter()
+                    .map(|r| {
+                        let v =
+                            |k: usize| r.analysis.plateaus[k].and_then(|p| p.value()).map(|x| x.0);
+                        Some(r.analysis.gamma_measured?.0 / eq12(v(0), v(1))?)
+                    })
+                    .collect();
+                let gamma_ratio = per_seed_ratio.filter(|v| !v.is_empty()).map(|v| {
+                    let e = if v.len() >= 2 {
+                        std_error(&v)
+                    } else {
+                        gamma_measured
+                            .zip(gamma_eq12)
+                            .map_or(f64::NAN, |(g, e)| g.1 / e)
+                    };
+                    (mean(&v), e)
+                });
                 let homogeneous_end = runs
                     .iter()
                     .map(|r| r.analysis.end.time)
@@ -273,15 +313,22 @@ pub fn calibrate(
                     homogeneous_source,
                     gamma_measured,
                     gamma_eq12,
+                    gamma_ratio,
                     gamma_o_exact: gamma_o(beta, d_rr, d_rs_exact),
                 });
             }
         }
     }
+    let mut engines: Vec<String> = loaded.iter().map(|r| r.engine.clone()).collect();
+    engines.sort();
+    engines.dedup();
+    let walls: Option<Vec<f64>> = loaded.iter().map(|r| r.wall_seconds).collect();
     Ok(Calibration {
         grid: grid.clone(),
         options: *o,
         runner: runner.to_string(),
+        engine: engines.join("+"),
+        wall_seconds: walls.filter(|w| !w.is_empty()).map(|w| w.iter().sum()),
         fits,
         plateaus,
     })

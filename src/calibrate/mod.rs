@@ -14,6 +14,7 @@ pub mod fit;
 pub mod grid;
 pub mod homogeneous;
 pub mod plateau;
+pub mod report;
 pub mod runner;
 pub mod stats;
 pub mod sweep;

@@ -172,6 +172,28 @@ pub struct LoadedRun {
     pub ts: Timeseries,
     /// Its analysis.
     pub analysis: RunAnalysis,
+    /// The engine that produced it (from `run.json`, see [`engine_of`]).
+    pub engine: String,
+    /// Wall time the DEM reported for the run (`run.json`), in seconds.
+    pub wall_seconds: Option<f64>,
+}
+
+/// The engine named by a run's `run.json`: its `engine` entry (top level or in `scene`),
+/// else `soft` for the spring–dashpot DEM (whose `model` holds a `stiffness`), else the
+/// `runner` entry (`mean-field`), else `unknown`.
+pub fn engine_of(dir: &Path) -> String {
+    let Some(v) = std::fs::read_to_string(dir.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return "unknown".into();
+    };
+    let s = |p: &str| v.pointer(p).and_then(|x| x.as_str()).map(String::from);
+    s("/engine")
+        .or_else(|| s("/scene/engine"))
+        .or_else(|| v.pointer("/model/stiffness").map(|_| "soft".to_string()))
+        .or_else(|| s("/runner"))
+        .unwrap_or_else(|| "unknown".into())
 }
 
 /// What a run's `run.json` says about homogeneity: the DEM's `homogeneity.left` (issue 3:
@@ -215,7 +237,24 @@ pub fn load_runs(scenes: &[SceneSpec], runs: &Path, o: &AnalysisOptions) -> Resu
             let dir = runs.join(s.dir_name());
             let ts = Timeseries::read(&dir.join("timeseries.csv"))?;
             let analysis = analyse_run(s, &ts, verdict(&dir), o);
-            Ok(LoadedRun { ts, analysis })
+            let wall_seconds = std::fs::read_to_string(dir.join("run.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| {
+                    [
+                        "/wall_time_s",
+                        "/wall_time_s_this_invocation",
+                        "/wall_seconds",
+                    ]
+                    .iter()
+                    .find_map(|p| v.pointer(p).and_then(|x| x.as_f64()))
+                });
+            Ok(LoadedRun {
+                ts,
+                analysis,
+                engine: engine_of(&dir),
+                wall_seconds,
+            })
         })
         .collect()
 }

@@ -42,7 +42,7 @@ pub struct CalibrateArgs {
     /// Run nothing: join the finished runs of the whole grid into tables and figures.
     #[arg(long)]
     pub merge: bool,
-    /// Seeds per scene (>= 1; default 4, quick 2).
+    /// Seeds per scene (>= 1; default 8, quick 2).
     #[arg(long, value_parser = parse::count)]
     pub seeds: Option<u64>,
     /// Particles per scene (>= 2; default 4096, quick 512).
@@ -357,12 +357,12 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     }
     let _ = std::fs::remove_dir_all(&staging);
     for f in cal.fits.iter().filter(|f| f.beta.is_none()) {
-        match (f.fit, f.error()) {
+        match (f.value(), f.error()) {
             (Some(fit), Some(err)) => println!(
                 "xi = {}, alpha = {}: D_RS fit = {} d^2 (mean field {:.6} d^2, D_RR {:.6} d^2)",
                 f.xi,
                 f.alpha,
-                super::format::with_error(fit.d_rs, err),
+                super::format::with_error(fit, err),
                 f.d_rs_exact,
                 f.d_rr
             ),
