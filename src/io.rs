@@ -66,7 +66,7 @@ mod tests {
         std::fs::create_dir_all(p.join("inner")).unwrap();
         let e = super::write_atomic(&p, b"a").unwrap_err().to_string();
         assert!(
-            e.starts_with(&format!("writing {}", p.display())) && !e.contains(".tmp"),
+            e.starts_with(&format!("writing {}", p.display())) && !e.contains(".x.csv.tmp"),
             "{e}"
         );
         let names: Vec<_> = std::fs::read_dir(dir.path())
