@@ -140,7 +140,7 @@ fn d_rs_from_the_committed_table() {
     let j = json(&[
         "gamma",
         "--xi",
-        "2",
+        "1.5",
         "--beta",
         "0.5",
         "--alpha",
@@ -151,10 +151,11 @@ fn d_rs_from_the_committed_table() {
         table,
     ]);
     assert!(
-        (j["d_rs_chosen"].as_f64().unwrap() - at(2.0).d_rs.unwrap()).abs()
-            <= 0.5e-3 * at(2.0).d_rs.unwrap() + 1e-9
+        (j["d_rs_chosen"].as_f64().unwrap() - at(1.5).d_rs.unwrap()).abs()
+            <= 0.5e-3 * at(1.5).d_rs.unwrap() + 1e-9
     );
-    // between fits: between the neighbours' ratios to the mean field
+    // between fits (the committed table fits ξ ∈ {1.25, 1.5, 3}; 2.25 is midway between
+    // 1.5 and 3): between the neighbours' ratios to the mean field
     let j = json(&[
         "gamma",
         "--xi",
@@ -169,7 +170,7 @@ fn d_rs_from_the_committed_table() {
         table,
     ]);
     let r = j["d_rs_chosen"].as_f64().unwrap() / j["d_rs"].as_f64().unwrap();
-    let (a, b) = (at(2.0), at(2.5));
+    let (a, b) = (at(1.5), at(3.0));
     let (ra, rb) = (
         a.d_rs.unwrap() / a.d_rs_exact,
         b.d_rs.unwrap() / b.d_rs_exact,
