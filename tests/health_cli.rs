@@ -4,6 +4,8 @@
 
 use std::process::{Command, Output};
 
+mod support;
+
 fn haff(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_haff"))
         .args(args)
@@ -15,11 +17,8 @@ fn bad_input(args: &[&str], needle: &str) {
     let o = haff(args);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: one line: {err}"
-    );
+    // One message line; clap's usage errors may add only their usage context.
+    assert!(support::one_message(&err), "{args:?}: one line: {err}");
     assert!(err.contains(needle), "{args:?}: {err}");
     assert!(
         !err.contains("panicked") && err.matches("os error").count() <= 1,

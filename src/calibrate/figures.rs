@@ -108,8 +108,11 @@ pub fn scan_runs(
     dirs.sort();
     let mut v = Vec::new();
     for d in dirs {
-        let spec: SceneSpec = serde_json::from_str(&std::fs::read_to_string(d.join(DONE_MARKER))?)
-            .with_context(|| format!("{}: bad {DONE_MARKER}", d.display()))?;
+        let spec: SceneSpec = serde_json::from_str::<super::sweep::DoneMarker>(
+            &std::fs::read_to_string(d.join(DONE_MARKER))?,
+        )
+        .with_context(|| format!("{}: bad {DONE_MARKER}", d.display()))?
+        .scene;
         if n.is_some_and(|n| n != spec.n) || damping.is_some_and(|x| x != spec.damping) {
             continue;
         }

@@ -230,7 +230,10 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
             ("--steps-per-contact", a.steps_per_contact.is_some()),
             ("--skin", a.skin.is_some()),
             ("--damping", a.damping.is_some()),
-            ("--backend gpu", matches!(a.backend, Some(BackendChoice::Gpu))),
+            (
+                "--backend gpu",
+                matches!(a.backend, Some(BackendChoice::Gpu)),
+            ),
         ];
         for (flag, given) in soft_only {
             if given {
