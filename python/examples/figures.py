@@ -4,7 +4,7 @@ from the committed tables alone, with matplotlib. Paste into a notebook cell (th
 the repository root to write ``fig7.png`` and ``plateaus_vs_xi.png``.
 
 Tables (see the README): ``tables/d_rr_d_rs.csv`` (D_RR by quadrature, D_RS in closed
-form), ``tables/d_rs_fit.csv`` (D_RS fitted to the DEM Haff collapse, 2 seeds per scene),
+form), ``tables/d_rs_fit.csv`` (D_RS fitted to the DEM Haff collapse; seeds per scene in its header),
 ``tables/plateaus.csv`` (DEM plateaus, mean and error over the seeds) and
 ``tables/hcs_ratios.csv`` (the cooling state predicted by ``haff hcs``). Areas in units of
 ``<1>_SS = 4 pi d^2``, as in the paper's Fig. 7; ratios dimensionless.

@@ -36,13 +36,18 @@ def _check_axes(fig):
 
 def test_fig7_and_plateaus_from_the_committed_tables(repo, tmp_path):
     mod = _figures(repo)
+    import haff
+    fit = haff.read_table(repo / "tables" / "d_rs_fit.csv")
+    plat = haff.read_table(repo / "tables" / "plateaus.csv")
+    n_alpha, n_beta = fit["alpha"].nunique(), plat["beta"].nunique()
     f7 = mod.fig7(repo / "tables")
-    assert len(f7.axes) == 1 and len(f7.axes[0].get_legend().get_texts()) == 4
+    # two mean-field curves and one fitted series per alpha of the committed table
+    assert len(f7.axes) == 1 and len(f7.axes[0].get_legend().get_texts()) == 2 + n_alpha
     _check_axes(f7)
     pl = mod.plateaus(repo / "tables")
-    assert len(pl.axes) == 6  # 2 alpha x 3 ratios
+    assert len(pl.axes) == 3 * plat["alpha"].nunique()  # alpha x 3 ratios
     _check_axes(pl)
-    assert len(pl.axes[2].get_legend().get_texts()) == 4  # one entry per beta
+    assert len(pl.axes[2].get_legend().get_texts()) == n_beta  # one entry per beta
     f7.savefig(tmp_path / "fig7.png")
     pl.savefig(tmp_path / "plateaus.png")
     assert (tmp_path / "fig7.png").stat().st_size > 10_000
