@@ -17,6 +17,8 @@ pub struct CompletionsArgs {
 /// Arguments of `haff man`.
 #[derive(Debug, clap::Args)]
 pub struct ManArgs {
+    // The help text shows `<out>`-style placeholders, not HTML.
+    #[allow(rustdoc::invalid_html_tags)]
     /// Directory to write haff.1 and haff-<subcommand>.1 into (e.g.
     /// ~/.local/share/man/man1); without it, haff.1 goes to stdout (`haff man | man -l -`).
     #[arg(long)]

@@ -58,6 +58,8 @@ pub struct DemArgs {
     /// Linearly spaced outputs every this much time [d sqrt(m/T0)] instead.
     #[arg(long, value_parser = parse::positive)]
     pub output_interval: Option<f64>,
+    // The help text shows `<out>`-style placeholders, not HTML.
+    #[allow(rustdoc::invalid_html_tags)]
     /// Snapshot at every k-th output (0 = none), under <out>/snapshots/.
     #[arg(long)]
     pub snapshot_every: Option<u32>,
@@ -65,6 +67,8 @@ pub struct DemArgs {
     /// (id type x y z vx vy vz quatw quati quatj quatk shapex shapey shapez).
     #[arg(long, value_enum)]
     pub snapshot_format: Option<crate::dem::snapshot::SnapshotFormat>,
+    // The help text shows `<out>`-style placeholders, not HTML.
+    #[allow(rustdoc::invalid_html_tags)]
     /// All snapshots as frames of one file, <out>/snapshots.xyz (.dump), instead of one
     /// file per snapshot.
     #[arg(long)]
