@@ -103,12 +103,14 @@ pub struct CpuCheckpoint {
     pub last_max_overlap: u64,
 }
 
-fn to_bits(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
+/// Vectors as their exact bit patterns, for checkpoints (shared by both engines).
+pub(crate) fn to_bits(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
     v.iter()
         .map(|a| [a[0].to_bits(), a[1].to_bits(), a[2].to_bits()])
         .collect()
 }
-fn from_bits(v: &[[u64; 3]]) -> Vec<[f64; 3]> {
+/// Inverse of [`to_bits`].
+pub(crate) fn from_bits(v: &[[u64; 3]]) -> Vec<[f64; 3]> {
     v.iter()
         .map(|a| {
             [

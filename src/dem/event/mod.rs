@@ -256,22 +256,7 @@ pub struct EventEngine {
     chunk_events: u64,
 }
 
-fn bits3(v: &[[f64; 3]]) -> Vec<[u64; 3]> {
-    v.iter()
-        .map(|a| [a[0].to_bits(), a[1].to_bits(), a[2].to_bits()])
-        .collect()
-}
-fn unbits3(v: &[[u64; 3]]) -> Vec<[f64; 3]> {
-    v.iter()
-        .map(|a| {
-            [
-                f64::from_bits(a[0]),
-                f64::from_bits(a[1]),
-                f64::from_bits(a[2]),
-            ]
-        })
-        .collect()
-}
+use crate::dem::cpu::{from_bits as unbits3, to_bits as bits3};
 
 /// Largest centre–centre distance at which two particles present can touch, and the
 /// number density, give the cell side `max(reach, n^{-1/3})` (units of `d`).
