@@ -148,6 +148,52 @@ fn ang_mom(a: &Body, b: &Body, inertia: f64) -> [f64; 3] {
     ]
 }
 
+/// The search from the touching, receding state just after a collision (the case the
+/// end-on and slab steps are for: a small `v_n` against a large speed bound) never passes
+/// an overlap: a brute-force scan on a grid that is log-spaced near the collision and
+/// linear beyond it (independent of the predictor).
+fn after_collision(
+    fa: &Body,
+    fb: &Body,
+    horizon: f64,
+    inv_i: f64,
+    st: &mut PredictStats,
+    case: usize,
+) {
+    let mut a0 = *fa;
+    a0.x = [0.0; 3];
+    let mut b0 = *fb;
+    b0.x = [fb.x[0] - fa.x[0], fb.x[1] - fa.x[1], fb.x[2] - fa.x[2]];
+    let out = rod_pair(&a0, &b0, horizon, inv_i, st);
+    let t_end = match out {
+        PairOutcome::Contact(t) | PairOutcome::ClearUntil(t) => t,
+        PairOutcome::Clear => horizon,
+    };
+    let mut worst = f64::INFINITY;
+    let mut at = 0.0;
+    let m = 20_000;
+    for k in 0..=m {
+        // log-spaced from 1e-12 to t_end/10, then linear to t_end
+        let t = if k < m / 2 {
+            1e-12 * ((t_end / 10.0 / 1e-12).max(1.0)).powf(k as f64 / (m / 2) as f64)
+        } else {
+            t_end * (k - m / 2) as f64 / (m / 2) as f64
+        };
+        if t > t_end {
+            continue;
+        }
+        let g = gap(&a0, &b0, t, inv_i);
+        if g < worst {
+            worst = g;
+            at = t;
+        }
+    }
+    assert!(
+        worst > -1e-9,
+        "case {case}: after the collision, overlap {worst:e} at t = {at:e} before the predicted end {t_end} ({out:?})"
+    );
+}
+
 fn check_kind(ra: bool, rb: bool, seed: u64) -> (usize, usize) {
     let rod = Rod::new(3.0).unwrap();
     let inv_i = 1.0 / rod.inertia;
@@ -235,6 +281,9 @@ fn check_kind(ra: bool, rb: bool, seed: u64) -> (usize, usize) {
             if x.rod {
                 assert!(dot(x.w, x.u).abs() < 1e-12);
             }
+        }
+        if ra || rb {
+            after_collision(&fa, &fb, horizon, inv_i, &mut st, case);
         }
     }
     (hits, misses)

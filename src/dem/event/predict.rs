@@ -210,6 +210,250 @@ fn line_step(a: &Body, b: &Body, tau: f64, rho: f64) -> f64 {
     (fp + (fp * fp + 2.0 * m * f).sqrt()) / m
 }
 
+/// A third safe step, from the separating slab of the current normal (the one that pays
+/// after a collision, when the pair recedes slowly and the conservative-advancement step
+/// `gap/V` would crawl). For any fixed unit vector `n₀` the gap is never below the slab
+/// separation `S(h) = n₀·(x_b − x_a)(h) − L_a|n₀·u_a(h)| − L_b|n₀·u_b(h)| − R_a − R_b`
+/// (the support functions of the two capsules along `n₀`), and with `n₀` the normal of
+/// the closest points at `τ` the two are equal there (separating-hyperplane theorem) with
+/// the same slope `v_n` (envelope theorem). Along the free flight `n₀·Δx` is linear in `h`
+/// and `x(h) = n₀·u(h) = A cos|ω|h + B sin|ω|h` with `A² + B² ≤ 1`, so `|x''| ≤ |ω|²` and
+/// `|x(h)| ≤ |x₀ + x₀'h| + ½|ω|²h²` (`x₀' = n₀·(ω × u)`). Hence the concave, piecewise
+/// quadratic lower bound
+/// `S(h) ≥ c₀ + c₁h − ½(L_a|ω_a|² + L_b|ω_b|²)h² − L_a|a₀ + a₀'h| − L_b|b₀ + b₀'h|`
+/// with `c₀ = n₀·r − R_a − R_b`, `c₁ = n₀·Δv`. Returns the first `h > 0` at which this bound
+/// falls to `target` (`+∞` if never), so no contact (gap below `target`) happens before
+/// `τ + h`. A receding pair (`v_n > 0`) thus jumps `≈ 2v_n/M` at once, and an approaching
+/// one takes certified Newton-like steps `≈ gap/|v_n|`. For `start`, the bound's value at
+/// `h = 0` is taken as `start` (the gap computed from the closest points, equal to `c₀ −
+/// L_a|a₀| − L_b|b₀|` up to round-off).
+#[inline]
+fn slab_step(a: &Body, b: &Body, tau: f64, g: &ContactGeometry, start: f64, target: f64) -> f64 {
+    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    let n = g.normal;
+    let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
+    let c1 = dot(n, dv);
+    // (L, x₀, x₀') of each rod's support term; a sphere contributes nothing
+    let term = |body: &Body, flown: &Body| -> (f64, f64, f64, f64) {
+        if body.rod && body.half_len > 0.0 {
+            let w2 = dot(body.w, body.w);
+            (
+                body.half_len,
+                dot(n, flown.u),
+                dot(n, cross(body.w, flown.u)),
+                w2,
+            )
+        } else {
+            (0.0, 0.0, 0.0, 0.0)
+        }
+    };
+    let ta = term(a, &fa);
+    let tb = term(b, &fb);
+    let m = ta.0 * ta.3 + tb.0 * tb.3;
+    // c₀ chosen so that the bound equals `start` at h = 0
+    let c0 = start + ta.0 * ta.1.abs() + tb.0 * tb.1.abs();
+    let phi = |h: f64| {
+        c0 + c1 * h
+            - 0.5 * m * h * h
+            - ta.0 * (ta.1 + ta.2 * h).abs()
+            - tb.0 * (tb.1 + tb.2 * h).abs()
+    };
+    if !(phi(0.0) >= target) {
+        return 0.0;
+    }
+    // breakpoints of the two |·| terms, then the pieces in order
+    let mut bps = [f64::INFINITY; 2];
+    for (k, t) in [ta, tb].iter().enumerate() {
+        if t.0 > 0.0 && t.2 != 0.0 {
+            let h = -t.1 / t.2;
+            if h > 0.0 {
+                bps[k] = h;
+            }
+        }
+    }
+    if bps[1] < bps[0] {
+        bps.swap(0, 1);
+    }
+    let mut lo = 0.0;
+    for &hi in bps.iter().chain(std::iter::once(&f64::INFINITY)) {
+        if hi <= lo {
+            continue;
+        }
+        if hi.is_finite() && phi(hi) >= target {
+            lo = hi;
+            continue;
+        }
+        // on (lo, hi) the signs of the |·| arguments are fixed: φ = p₀ + p₁h − ½Mh²
+        let mid = if hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            lo + 1.0
+        };
+        let sa = (ta.1 + ta.2 * mid).signum();
+        let sb = (tb.1 + tb.2 * mid).signum();
+        let p0 = c0 - ta.0 * sa * ta.1 - tb.0 * sb * tb.1;
+        let p1 = c1 - ta.0 * sa * ta.2 - tb.0 * sb * tb.2;
+        let d = p0 - target;
+        let disc = p1 * p1 + 2.0 * m * d;
+        if !(disc >= 0.0) {
+            return lo;
+        }
+        let s = disc.sqrt();
+        let root = if p1 >= 0.0 {
+            if m > 0.0 { (p1 + s) / m } else { f64::INFINITY }
+        } else {
+            2.0 * d / (s - p1)
+        };
+        // round-off can put the root a hair outside the piece; never step past `hi`
+        return root.clamp(lo, hi);
+    }
+    f64::INFINITY
+}
+
+/// A fourth safe step, from the contact's own smooth distance function: the one that pays
+/// for a rod's end resting on another rod's side or end ("chattering" contacts, where the
+/// normal velocity `v_n` is tiny against the speed bound `V`). With `e` the closest point
+/// of a body whose closest point is an end (a sphere's centre counts), write
+/// `F = D² − σ²` (`σ = R_a + R_b`) for the smooth distance `D` that equals the segment
+/// distance in this contact region:
+/// - **end against side** (`e_b` an end of `b`, `a`'s closest point inside its segment):
+///   `D = |r_⊥|`, the distance of the point `p_b = x_b + e_b u_b` from `a`'s infinite axis
+///   (`r = p_b − x_a`, `r_⊥ = r − (r·u_a)u_a`). The axis contains the segment, so `D` never
+///   exceeds the segment distance from `p_b`; and `t ↦ |r_⊥(t)|` along `b`'s segment is
+///   convex, so `p_b` stays the nearest point of `b` while the inward slope
+///   `κ_b = −sgn(e_b) n·u_b ≥ 0` (`n = r_⊥/|r_⊥|`);
+/// - **end against end**: `D = |p_b − p_a|`, the segment distance while both inward slopes
+///   `κ_a = sgn(e_a) n·u_a` and `κ_b` are `≥ 0` (the distance is jointly convex in the two
+///   axial coordinates, so a corner with inward slopes `≥ 0` is the minimum).
+///
+/// `F'' = 2|D_vec'|² + 2 D_vec·D_vec'' ≥ −2|D_vec||D_vec''|`, and with the tip accelerations
+/// `|u''| = |ω|²`, the axis' turning rate `|ω_a|` and `|P_⊥'| ≤ |ω_a|`, `|P_⊥''| ≤ 2|ω_a|²`:
+/// `|r_⊥''| ≤ |e_b||ω_b|² + 2|ω_a|V_r + 2|ω_a|²|r|` (`V_r = |Δv| + |e_b||ω_b|` bounds `|r'|`)
+/// for end–side and `|e_a||ω_a|² + |e_b||ω_b|²` for end–end. Over a window in which `|r|`
+/// and `|D_vec|` at most double, `F(h) ≥ F₀ + F₀'h − ½Mh²`, and the slopes `κ` change at
+/// most at the rate `|n'| + |ω| ≤ (speed of D_vec)/σ + |ω|`. The step is the first `h` at
+/// which this bound reaches the gap `target`, within that window and while the slopes
+/// stay `≥ 0`; 0 when the region is side–side (see [`line_step`]) or a slope is already
+/// negative.
+#[inline]
+fn end_step(a: &Body, b: &Body, tau: f64, g: &ContactGeometry, target: f64) -> f64 {
+    let is_end =
+        |body: &Body, s: f64| !body.rod || body.half_len == 0.0 || s.abs() >= body.half_len;
+    let (end_a, end_b) = (is_end(a, g.s_a), is_end(b, g.s_b));
+    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    // orient so that `q` carries an end; `p` is the other body (side or end)
+    let (p, fp, sp, q, fq, sq) = match (end_a, end_b) {
+        (_, true) => (a, &fa, g.s_a, b, &fb, g.s_b),
+        (true, false) => (b, &fb, g.s_b, a, &fa, g.s_a),
+        (false, false) => return 0.0,
+    };
+    let both_ends = end_a && end_b;
+    let sigma = a.radius + b.radius;
+    let rod_q = q.rod && q.half_len > 0.0;
+    let rod_p = p.rod && p.half_len > 0.0;
+    let wq = if rod_q { dot(q.w, q.w).sqrt() } else { 0.0 };
+    let wp = if rod_p { dot(p.w, p.w).sqrt() } else { 0.0 };
+    let eq = if rod_q { sq } else { 0.0 };
+    let ep = if rod_p && both_ends { sp } else { 0.0 };
+    let dv = [q.v[0] - p.v[0], q.v[1] - p.v[1], q.v[2] - p.v[2]];
+    let tip_v = |body: &Body, flown: &Body, e: f64| -> [f64; 3] {
+        if e == 0.0 {
+            [0.0; 3]
+        } else {
+            let c = cross(body.w, flown.u);
+            [e * c[0], e * c[1], e * c[2]]
+        }
+    };
+    let vq = tip_v(q, fq, eq);
+    let vp = tip_v(p, fp, ep);
+    // r: from p's centre (end–side) or p's end (end–end) to q's end
+    let r = [
+        fq.x[0] + eq * fq.u[0] - fp.x[0] - ep * fp.u[0],
+        fq.x[1] + eq * fq.u[1] - fp.x[1] - ep * fp.u[1],
+        fq.x[2] + eq * fq.u[2] - fp.x[2] - ep * fp.u[2],
+    ];
+    let rp = [
+        dv[0] + vq[0] - vp[0],
+        dv[1] + vq[1] - vp[1],
+        dv[2] + vq[2] - vp[2],
+    ];
+    let rn = dot(r, r).sqrt();
+    let (dvec, dvec_p, dd_max, speed) = if both_ends || !rod_p {
+        // end–end (or end against a sphere): D_vec = r
+        let acc = eq.abs() * wq * wq + ep.abs() * wp * wp;
+        let sp_r = dot(dv, dv).sqrt() + eq.abs() * wq + ep.abs() * wp;
+        (r, rp, acc, sp_r)
+    } else {
+        // end–side: D_vec = r_⊥ about p's axis
+        let u = fp.u;
+        let ud = cross(p.w, u);
+        let ru = dot(r, u);
+        let rperp = [r[0] - ru * u[0], r[1] - ru * u[1], r[2] - ru * u[2]];
+        let k = dot(rp, u) + dot(r, ud);
+        let rperp_p = [
+            rp[0] - k * u[0] - ru * ud[0],
+            rp[1] - k * u[1] - ru * ud[1],
+            rp[2] - k * u[2] - ru * ud[2],
+        ];
+        let v_r = dot(dv, dv).sqrt() + eq.abs() * wq;
+        // |r| at most doubles in the window below
+        let acc = eq.abs() * wq * wq + 2.0 * wp * v_r + 4.0 * wp * wp * rn;
+        (rperp, rperp_p, acc, v_r + 2.0 * wp * rn)
+    };
+    let dn = dot(dvec, dvec).sqrt();
+    if !(dn > 0.0) || !(speed >= 0.0) {
+        return 0.0;
+    }
+    let n = [dvec[0] / dn, dvec[1] / dn, dvec[2] / dn];
+    // window: |r| and |D_vec| at most double
+    let v_r_all = dot(rp, rp)
+        .sqrt()
+        .max(dot(dv, dv).sqrt() + eq.abs() * wq + ep.abs() * wp);
+    let mut window = f64::INFINITY;
+    if v_r_all > 0.0 {
+        window = window.min(rn / v_r_all);
+    }
+    if speed > 0.0 {
+        window = window.min(dn / speed);
+    }
+    // the slopes that keep the ends the nearest points
+    let rate = speed / sigma;
+    if rod_q {
+        let kq = -sq.signum() * dot(n, fq.u);
+        if kq < 0.0 {
+            return 0.0;
+        }
+        window = window.min(kq / (rate + wq));
+    }
+    if both_ends && rod_p {
+        let kp = sp.signum() * dot(n, fp.u);
+        if kp < 0.0 {
+            return 0.0;
+        }
+        window = window.min(kp / (rate + wp));
+    }
+    let f0 = dn * dn - sigma * sigma;
+    let f0p = 2.0 * dot(dvec, dvec_p);
+    let m = 2.0 * (2.0 * dn) * dd_max;
+    let ft = target * (2.0 * sigma + target);
+    let d = f0 - ft;
+    if !(d >= 0.0) {
+        return 0.0;
+    }
+    let disc = f0p * f0p + 2.0 * m * d;
+    let s = disc.sqrt();
+    let root = if f0p >= 0.0 {
+        if m > 0.0 {
+            (f0p + s) / m
+        } else {
+            f64::INFINITY
+        }
+    } else {
+        2.0 * d / (s - f0p)
+    };
+    root.min(window)
+}
+
 /// Earliest contact of the pair in `[0, horizon]` by conservative advancement and a
 /// safeguarded Newton polish (module docs). `a.x` is the origin of the pair frame, `b.x`
 /// the minimum-image offset.
@@ -240,7 +484,7 @@ pub fn rod_pair(
         if t > t_end {
             return PairOutcome::Clear;
         }
-        let (f, vn, region, _) = gap_at(a, b, t, inv_inertia);
+        let (f, vn, region, geo) = gap_at(a, b, t, inv_inertia);
         st.ca_steps += 1;
         steps += 1;
         if f <= CONTACT_GAP {
@@ -259,7 +503,9 @@ pub fn rod_pair(
             };
             let step = (f.max(0.0) / speed)
                 .max(grow.min(cap))
-                .max(line_step(a, b, t, reach));
+                .max(line_step(a, b, t, reach))
+                .max(slab_step(a, b, t, &geo, f, -MAX_SKIP_OVERLAP))
+                .max(end_step(a, b, t, &geo, -MAX_SKIP_OVERLAP));
             if !step.is_finite() {
                 return PairOutcome::Clear;
             }
@@ -284,7 +530,10 @@ pub fn rod_pair(
         } else {
             f64::INFINITY
         };
-        let step = ca.max(line_step(a, b, t, reach));
+        let step = ca
+            .max(line_step(a, b, t, reach))
+            .max(slab_step(a, b, t, &geo, f, 0.5 * CONTACT_GAP))
+            .max(end_step(a, b, t, &geo, 0.5 * CONTACT_GAP));
         if !step.is_finite() {
             return PairOutcome::Clear;
         }
