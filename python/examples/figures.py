@@ -11,6 +11,7 @@ form), ``tables/d_rs_fit.csv`` (D_RS fitted to the DEM Haff collapse; seeds per 
 """
 
 import argparse
+import re
 from pathlib import Path
 
 import matplotlib
@@ -30,7 +31,10 @@ def fig7(tables=TABLES):
     seed spread and the curvature error). D_RS data and its prediction share a colour."""
     d = haff.read_table(Path(tables) / "d_rr_d_rs.csv")
     fit = haff.read_table(Path(tables) / "d_rs_fit.csv")
-    fit = fit[fit["beta"].astype(str) == "all"]
+    # the pooled fits (one per xi and alpha over every beta of the grid; beta empty)
+    fit = fit[fit["pooled"] == 1]
+    if fit.empty:
+        raise ValueError(f"{Path(tables) / 'd_rs_fit.csv'} has no pooled D_RS fit (pooled = 1)")
     a_ss = fit["d_rs_fit"] / fit["d_rs_fit_over_a_ss"]  # <1>_SS = 4 pi d^2, from the table
     xmax = max(4.2, fit["xi"].max() + 0.2)
     d = d[d["xi"] <= xmax]  # the table runs to xi = 10; show the range of the DEM fits
@@ -49,6 +53,21 @@ def fig7(tables=TABLES):
     ax.set_title("Fig. 7: D coefficients of Eq. (15)")
     ax.legend(fontsize=8)
     return fig
+
+
+def _scene_note(table):
+    """``N = 1024, η = 0.007, 8 seeds`` from a DEM table's ``#`` header (``N:``, ``grid:``)
+    and its ``seeds`` column (a range where the scenes differ)."""
+    head = dict(ln.split(":", 1) for ln in table.attrs["header"] if ":" in ln)
+    parts = []
+    if "N" in head:
+        parts.append(f"N = {head['N'].strip()}")
+    m = re.search(r"eta = ([0-9.eE+-]+)", head.get("grid", ""))
+    if m:
+        parts.append(f"η = {m[1]}")
+    lo, hi = int(table["seeds"].min()), int(table["seeds"].max())
+    parts.append(f"{lo} seeds" if lo == hi else f"{lo}-{hi} seeds")
+    return ", ".join(parts)
 
 
 RATIOS = [
@@ -96,7 +115,7 @@ def plateaus(tables=TABLES):
             if i == len(alphas) - 1:
                 ax.set_xlabel("aspect ratio ξ")
     axes[0, -1].legend(title="DEM (points), haff hcs (lines)", fontsize=8, title_fontsize=8)
-    fig.suptitle("Cooling-state plateaus against ξ (N = 1024, η = 0.007, 2 seeds); dashed: equipartition", fontsize=10)
+    fig.suptitle(f"Cooling-state plateaus against ξ ({_scene_note(p)}); dashed: equipartition", fontsize=10)
     return fig
 
 

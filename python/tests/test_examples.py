@@ -39,15 +39,26 @@ def test_fig7_and_plateaus_from_the_committed_tables(repo, tmp_path):
     import haff
     fit = haff.read_table(repo / "tables" / "d_rs_fit.csv")
     plat = haff.read_table(repo / "tables" / "plateaus.csv")
-    n_alpha, n_beta = fit["alpha"].nunique(), plat["beta"].nunique()
+    pooled = fit[fit["pooled"] == 1]
+    assert len(pooled) > 0 and pooled["beta"].isna().all()  # pooled rows leave beta empty
+    n_alpha, n_beta = pooled["alpha"].nunique(), plat["beta"].nunique()
     f7 = mod.fig7(repo / "tables")
     # two mean-field curves and one fitted series per alpha of the committed table
     assert len(f7.axes) == 1 and len(f7.axes[0].get_legend().get_texts()) == 2 + n_alpha
+    # every pooled fit is drawn, once, at its xi and value
+    drawn = sorted(
+        (float(x), float(y))
+        for bars in f7.axes[0].containers  # one ErrorbarContainer per alpha; [0]: its data line
+        for x, y in zip(bars[0].get_xdata(), bars[0].get_ydata())
+    )
+    assert drawn == sorted(zip(pooled["xi"].astype(float), pooled["d_rs_fit_over_a_ss"].astype(float)))
     _check_axes(f7)
     pl = mod.plateaus(repo / "tables")
     assert len(pl.axes) == 3 * plat["alpha"].nunique()  # alpha x 3 ratios
     _check_axes(pl)
     assert len(pl.axes[2].get_legend().get_texts()) == n_beta  # one entry per beta
+    # the title states the table's seed count, not a stale constant
+    assert f"{int(plat['seeds'].min())} seeds" in pl._suptitle.get_text()
     f7.savefig(tmp_path / "fig7.png")
     pl.savefig(tmp_path / "plateaus.png")
     assert (tmp_path / "fig7.png").stat().st_size > 10_000
