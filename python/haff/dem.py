@@ -164,6 +164,7 @@ def run_dem(
     out: PathLike,
     engine: Optional[str] = None,
     resume: bool = False,
+    force: bool = False,
     progress: bool = True,
     echo: bool = True,
     **keys: Any,
@@ -181,6 +182,8 @@ def run_dem(
         :func:`engines`).
     resume : continue the run in ``out`` from its last checkpoint (the scene, if given,
         must be the checkpoint's).
+    force : replace a run already in ``out`` (without it, or ``resume``, an existing run
+        is refused with ``ValueError``), as ``haff dem --force``.
     progress : show a progress bar (tqdm if installed).
     echo : relay the simulator's messages (backend choice, the gas leaving the
         homogeneous state, the summary) to stderr.
@@ -197,6 +200,8 @@ def run_dem(
     files and the last checkpoint (every output and every 30 s) are kept, and
     ``run_dem(out=out, resume=True)`` continues it.
     """
+    if resume and force:
+        raise ValueError("invalid value force=True for --force: cannot be used with resume=True (--resume)")
     if engine is not None and engine not in ("soft", "event"):
         raise ValueError(f"invalid value {engine!r} for --engine: must be 'soft' or 'event'")
     has_engine = "engine" in _haff.dem_flags()
@@ -219,36 +224,41 @@ def run_dem(
         args += ["--scene", str(scene_path)]
     if resume:
         args.append("--resume")
+    if force:
+        args.append("--force")
     if engine is not None and has_engine:
         args += ["--engine", engine]
 
     bar = _Bar(progress)
     lines: list = []
-
-    proc = subprocess.Popen(
-        args,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        stdin=subprocess.DEVNULL,
-        text=True,
-        bufsize=1,
-        start_new_session=True,  # a terminal's Ctrl-C reaches us, and we stop the child
-    )
-
-    def relay():
-        assert proc.stdout is not None
-        for ln in proc.stdout:
-            ln = ln.rstrip("\n")
-            lines.append(ln)
-            if echo and not ln.startswith(("Error:", "error:")):
-                bar.write(ln)
-
-    reader = threading.Thread(target=relay, daemon=True)
-    reader.start()
     run_json, ts = out / "run.json", out / "timeseries.csv"
     run_scene: dict = {}
     seen = None
+    proc: Optional[subprocess.Popen] = None
+    reader: Optional[threading.Thread] = None
+    # Everything from the start of the child on is inside the try: a Ctrl-C at any moment
+    # stops the child (it writes its checkpoint first) and never leaves it running.
     try:
+        proc = subprocess.Popen(
+            args,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            text=True,
+            bufsize=1,
+            start_new_session=True,  # a terminal's Ctrl-C reaches us, and we stop the child
+        )
+
+        def relay():
+            assert proc is not None and proc.stdout is not None
+            for ln in proc.stdout:
+                ln = ln.rstrip("\n")
+                lines.append(ln)
+                if echo and not ln.startswith(("Error:", "error:")):
+                    bar.write(ln)
+
+        reader = threading.Thread(target=relay, daemon=True)
+        reader.start()
         while proc.poll() is None:
             time.sleep(0.2)
             try:
@@ -259,37 +269,40 @@ def run_dem(
                 continue
             seen = stamp
             if not run_scene:
-                try:
-                    run_scene = json.loads(run_json.read_text(encoding="utf-8")).get("scene", {})
-                except (OSError, ValueError):
-                    pass
+                run_scene = _run_scene(run_json)
             last = _last_row(ts)
             if last is not None:
                 t_, temp, tau = last
                 frac = _progress_fraction(run_scene, t_, temp, tau)
                 bar.update(100.0 * frac, f"t = {t_:.4g} d sqrt(m/T0), T/T(0) = {temp:.4g}")
     except KeyboardInterrupt:
-        _stop(proc)
-        reader.join(timeout=5)
+        if proc is not None:
+            _stop(proc)
+        if reader is not None:
+            reader.join(timeout=5)
         bar.close()
         ck = out / "checkpoint.json"
-        kept = f"its last checkpoint {ck} is kept" if ck.is_file() else "no checkpoint had been written yet"
+        status = _run_status(run_json)
+        if status == "interrupted" and ck.is_file():
+            kept = f"the checkpoint {ck} was written at the interruption"
+        elif ck.is_file():
+            kept = f"its last checkpoint {ck} is kept (run status: {status})"
+        else:
+            kept = "no checkpoint had been written yet"
         sys.stderr.write(
-            f"haff.run_dem: interrupted; the run's files in {out} and {kept}; "
+            f"haff.run_dem: interrupted; the run's files in {out} are kept and {kept}; "
             f"run_dem(out={str(out)!r}, resume=True) continues it\n"
         )
         raise
     finally:
-        if proc.poll() is None:  # any other exit from the loop: never leave the child running
+        if proc is not None and proc.poll() is None:  # any other exit: never leave the child running
             _stop(proc)
+    assert proc is not None and reader is not None
     reader.join(timeout=5)
     last = _last_row(ts) if proc.returncode == 0 else None
     if last is not None:  # the final state, which the polling may have missed
         if not run_scene:
-            try:
-                run_scene = json.loads(run_json.read_text(encoding="utf-8")).get("scene", {})
-            except (OSError, ValueError):
-                pass
+            run_scene = _run_scene(run_json)
         bar.update(100.0 * _progress_fraction(run_scene, *last[:2], last[2]), f"t = {last[0]:.4g} d sqrt(m/T0), T/T(0) = {last[1]:.4g}", force=True)
     bar.close()
     if proc.returncode != 0:
@@ -302,11 +315,40 @@ def run_dem(
     return read_run(out)
 
 
+def _run_json(path: Path) -> dict:
+    """``run.json`` as a dict (``{}`` while it does not exist or is being replaced)."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _run_scene(path: Path) -> dict:
+    return _run_json(path).get("scene", {})
+
+
+def _run_status(path: Path) -> Optional[str]:
+    return _run_json(path).get("status")
+
+
+#: Seconds the simulator gets, after SIGINT, to reach its next step-call boundary, write
+#: its checkpoint and exit, before it is killed (a large GPU scene's step call can take
+#: seconds).
+STOP_GRACE_S = 60.0
+
+
 def _stop(proc: subprocess.Popen) -> None:
-    """Stop the child (SIGINT: it dies at once, as the binary would; kill after 10 s)."""
+    """Stop the child the way Ctrl-C stops ``haff dem``: SIGINT makes it write a checkpoint
+    at its next step-call boundary and exit; a second Ctrl-C while waiting sends its second
+    SIGINT, which ends it at once; it is killed after :data:`STOP_GRACE_S`."""
     try:
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=10)
+        try:
+            proc.wait(timeout=STOP_GRACE_S)
+        except KeyboardInterrupt:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=10)
+            raise
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()

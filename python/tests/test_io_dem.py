@@ -87,9 +87,72 @@ def _children_of(out):
     return hits
 
 
-def test_keyboard_interrupt_keeps_the_checkpoint_and_resume_finishes(tmp_path):
+def _data_rows(path):
+    try:
+        return sum(1 for ln in path.read_text().splitlines() if ln and not ln.startswith("#")) - 1
+    except OSError:
+        return 0
+
+
+def _child_pids(pid):
+    """The processes that `pid` started (Linux /proc)."""
+    kids = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            kids += [int(k) for k in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return kids
+
+
+def _data_lines(path):
+    """The lines of a CSV without its '#' provenance (which names the build's commit)."""
+    return [ln for ln in path.read_text().splitlines() if not ln.startswith("#")]
+
+
+def _tasks(pid):
+    try:
+        return list(Path(f"/proc/{pid}/task").iterdir())
+    except OSError:  # the process is gone
+        return []
+
+
+def _all_threads_stopped(pid):
+    """Whether every thread of `pid` has stopped (state T in /proc): a thread still in the
+    kernel (a file write) when SIGSTOP comes stops only on its way out, and a signal sent
+    before that would be handled by it."""
+    states = []
+    for task in _tasks(pid):
+        try:
+            states.append((task / "stat").read_text().rsplit(")", 1)[1].split()[0])
+        except OSError:
+            continue
+    return bool(states) and all(st == "T" for st in states)
+
+
+def _signal_pending(pid, sig):
+    """Whether `sig` waits, undelivered, for the (stopped) process `pid` or one of its
+    threads (Linux /proc: ShdPnd, the process's set; SigPnd, each thread's)."""
+    bit = 1 << (sig - 1)
+    for task in _tasks(pid):
+        try:
+            text = (task / "status").read_text()
+        except OSError:
+            continue
+        for ln in text.splitlines():
+            if ln.startswith(("ShdPnd:", "SigPnd:")) and int(ln.split()[1], 16) & bit:
+                return True
+    return False
+
+
+def test_keyboard_interrupt_keeps_the_checkpoint_and_resume_finishes(cli, tmp_path):
+    # Deterministic: once the simulator has written a few outputs it is frozen (SIGSTOP),
+    # so it cannot finish while the Ctrl-C travels; Ctrl-C goes to the notebook's process
+    # (run_dem), which forwards SIGINT to the simulator; once that SIGINT is pending the
+    # simulator is thawed and must write its checkpoint and stop. The scene runs ~2 s on
+    # two cores and 33 outputs, so at output 3 it is mid-run by construction (checked).
     out = tmp_path / "run"
-    scene = dict(n=512, beta=0.5, xi=2.0, alpha=0.9, seed=5, until_temperature=0.02, backend="cpu")
+    scene = dict(n=256, beta=0.5, xi=2.0, alpha=0.9, seed=5, until_temperature=0.2, backend="cpu")
     script = textwrap.dedent(
         f"""
         import haff
@@ -97,21 +160,62 @@ def test_keyboard_interrupt_keeps_the_checkpoint_and_resume_finishes(tmp_path):
         """
     )
     p = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
-    ck = out / "checkpoint.json"
+    ts = out / "timeseries.csv"
     deadline = time.monotonic() + 120
-    while not ck.is_file() and time.monotonic() < deadline and p.poll() is None:
-        time.sleep(0.05)
-    assert p.poll() is None, "the run ended before it could be interrupted: make the scene longer"
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    while (_data_rows(ts) < 3 or not _child_pids(p.pid)) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.01)
+    (child,) = _child_pids(p.pid)  # the simulator that run_dem started
+    assert child in _children_of(out)
+    os.kill(child, signal.SIGSTOP)
+    try:
+        deadline = time.monotonic() + 60
+        while not _all_threads_stopped(child) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert _all_threads_stopped(child)
+        status = json.loads((out / "run.json").read_text())["status"]
+        assert status == "running", f"the simulator was not mid-run when frozen ({status})"
+        rows_at_stop = _data_rows(ts)
+        p.send_signal(signal.SIGINT)  # Ctrl-C in the notebook
+        deadline = time.monotonic() + 60
+        while Path(f"/proc/{child}").exists() and not _signal_pending(child, signal.SIGINT) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert Path(f"/proc/{child}").exists(), "run_dem ended the simulator without letting it write its checkpoint"
+        assert _signal_pending(child, signal.SIGINT), "run_dem did not forward the interrupt as SIGINT"
+    finally:
+        try:
+            os.kill(child, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    _, err = p.communicate(timeout=120)
     assert p.returncode != 0 and "KeyboardInterrupt" in err and "resume=True" in err, err
+    assert "was written at the interruption" in err, err
     assert _children_of(out) == []
-    status = json.loads((out / "run.json").read_text())["status"]
-    assert status == "running", "the interrupt came after the end of the run"
-    rows_before = len(haff.read_run(out))
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "interrupted"
+    ck = out / "checkpoint.json"
+    assert ck.is_file()
+    before = haff.read_run(out)
+    assert len(before) >= rows_at_stop  # nothing written before the interrupt is lost
     df = haff.run_dem(out=out, resume=True, progress=False, echo=False)
-    assert df.attrs["status"].startswith("finished") and len(df) >= rows_before
-    assert df["T"].iloc[-1] <= 0.02
+    assert df.attrs["status"].startswith("finished") and df["T"].iloc[-1] <= 0.2
+    # the resumed run keeps the rows of the interrupted one and continues it bit for bit:
+    # its time series is byte-identical to an uninterrupted run of the same scene
+    assert df.iloc[: len(before)].equals(before)
+    toml = tmp_path / "scene.toml"
+    toml.write_text(haff.dem.scene_toml(scene))
+    cli("dem", "--scene", toml, "--out", tmp_path / "whole", "--quiet")
+    assert _data_lines(tmp_path / "whole" / "timeseries.csv") == _data_lines(ts)
+
+
+def test_existing_run_is_refused_unless_resume_or_force(tmp_path):
+    small = dict(SMALL, until_temperature=0.8)
+    haff.run_dem(out=tmp_path / "r", progress=False, echo=False, **small)
+    with pytest.raises(ValueError, match="--force"):
+        haff.run_dem(out=tmp_path / "r", progress=False, echo=False, **small)
+    df = haff.run_dem(out=tmp_path / "r", force=True, progress=False, echo=False, **dict(small, seed=4))
+    assert df.attrs["scene"]["seed"] == 4
+    with pytest.raises(ValueError, match="--force"):
+        haff.run_dem(out=tmp_path / "r", force=True, resume=True)
 
 
 def test_engines_and_event_engine():
