@@ -1,26 +1,37 @@
 #!/usr/bin/env bash
-# The Python half of the README's test command: build the package (maturin wheel) into a
-# virtual environment and run its pytest suite against the `haff` binary that
-# `cargo test --release` built (target/release/haff). Exits non-zero when pytest fails.
-#
-# The venv lives in target/py-venv (ignored; reused, the package itself is rebuilt every
-# time). Cargo builds the extension in the main target directory: crates compiled with
-# the same features are shared with the main build (most are not: the extension unifies
-# other features of syn, once_cell, ..., so it compiles the crate a second time).
+# The Python half of the README's test command (`... && cargo test --release &&
+# python/test.sh`); also runs on its own on a clean clone. Steps:
+#  1. `cargo build --release`: target/release/haff at this commit (a no-op when it is fresh;
+#     the tests compare the package with this binary, provenance lines included);
+#  2. a virtual environment in target/py-venv (created when missing or broken; override
+#     with HAFF_VENV) with python/test-requirements.txt installed from PyPI (nothing else
+#     is fetched but the crates cargo fetches from crates.io);
+#  3. the package built by maturin (no build isolation: the venv's pinned maturin) and
+#     installed, the extension compiled in the main target directory (crates compiled
+#     with the same features are shared with the main build);
+#  4. pytest on python/tests against target/release/haff. Exits non-zero on any failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root="$PWD"
 venv="${HAFF_VENV:-$root/target/py-venv}"
 bin="$root/target/release/haff"
-if [ ! -x "$bin" ]; then
-    echo "python/test.sh: $bin is missing: run cargo test --release (or cargo build --release) first" >&2
-    exit 1
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
+if [ "$CARGO_TARGET_DIR" != "$root/target" ]; then
+    bin="$CARGO_TARGET_DIR/release/haff"
 fi
-if [ ! -x "$venv/bin/python" ]; then
+
+echo "python/test.sh: cargo build --release (target/release/haff)" >&2
+cargo build --release --quiet
+
+if ! "$venv/bin/python" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; then
+    echo "python/test.sh: creating the venv $venv" >&2
+    rm -rf "$venv"
     python3 -m venv "$venv"
 fi
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
-"$venv/bin/pip" install -q pytest tqdm matplotlib numpy pandas
-"$venv/bin/pip" install -q --force-reinstall --no-deps ./python
+"$venv/bin/python" -m pip install -q --disable-pip-version-check -r python/test-requirements.txt
+echo "python/test.sh: building and installing the package (maturin)" >&2
+"$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps --force-reinstall ./python
+
 # from the root, so that `import haff` finds the installed package, not python/haff
+echo "python/test.sh: pytest python/tests" >&2
 HAFF_BIN="$bin" "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests

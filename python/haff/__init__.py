@@ -23,17 +23,20 @@ read_run, read_table
 run_dem
     Run the DEM simulator with a progress bar; returns ``read_run(out)``.
 
-Bad arguments raise ``ValueError`` with the library's one-line message, which names the
-option (as the command line spells it, e.g. ``--beta``) and its allowed range.
+Bad arguments raise :class:`ArgumentError`, a ``ValueError``: its message is the library's
+one line (the CLI's, naming the option as the command line spells it, e.g. ``--beta``, and
+its allowed range) and ``.argument`` is the Python name of the argument (``"beta"``).
 """
 
 from ._haff import VERSION as __version__
 from .dem import engines, run_dem
+from .errors import ArgumentError
 from .io import read_run, read_table
-from .theory import CoolingState, Estimate, d_rr, d_rs, evolve, gamma_o, gamma_tilde, hcs
+from .theory import CoolingState, Estimate, Options, d_rr, d_rs, evolve, gamma_o, gamma_tilde, hcs
 
 __all__ = [
     "__version__",
+    "ArgumentError",
     "CoolingState",
     "Estimate",
     "d_rr",
@@ -43,6 +46,7 @@ __all__ = [
     "gamma_o",
     "gamma_tilde",
     "hcs",
+    "Options",
     "read_run",
     "read_table",
     "run_dem",

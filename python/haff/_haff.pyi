@@ -23,7 +23,8 @@ def evaluate(
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
     """``quantity`` in {"gamma_tilde", "d_rr", "d_rs", "gamma_o"} (all in d^2) at every
     point of the equally long 1-D arrays, in parallel without the GIL: (value, error,
-    tolerance met)."""
+    tolerance met). A bad point raises ValueError with the library's message and the
+    point's flat index in its ``index`` attribute."""
 
 def hcs_json(xi: float, beta: float, alpha: float, nodes: int) -> str:
     """The JSON text of ``haff hcs --json``."""

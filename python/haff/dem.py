@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping, Optional, Union
 
 from . import _haff
+from .errors import ArgumentError, from_library
 from .io import read_run
 
 if TYPE_CHECKING:
@@ -39,7 +40,7 @@ if TYPE_CHECKING:
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-def engines() -> tuple:
+def engines() -> tuple[str, ...]:
     """The DEM engines this build of haff runs: ``("soft",)`` (the soft-sphere
     time-stepping engine), plus ``"event"`` (event-driven) once ``haff dem`` has
     ``--engine``."""
@@ -60,7 +61,7 @@ def _toml_value(key: str, v: Any) -> str:
         return repr(x)
     if isinstance(v, str):
         return json.dumps(v)  # a TOML basic string
-    raise ValueError(f"invalid value {v!r} for --scene key {key}: must be a number, a boolean or a string")
+    raise ArgumentError(f"invalid value {v!r} for --scene key {key}: must be a number, a boolean or a string", key, "--scene")
 
 
 def scene_toml(scene: Mapping[str, Any]) -> str:
@@ -81,7 +82,7 @@ def _load_scene(scene: Union[None, PathLike, Mapping[str, Any]]) -> dict:
         with p.open("rb") as f:
             return tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:
-        raise ValueError(f"invalid value {str(p)!r} for --scene: {e}") from None
+        raise ArgumentError(f"invalid value {str(p)!r} for --scene: {e}", "scene", "--scene") from None
 
 
 def _progress_fraction(scene: Mapping[str, Any], time_: float, t: float, tau: float) -> float:
@@ -194,21 +195,24 @@ def run_dem(
         (``"auto"``, ``"cpu"``, ``"gpu"``), ``damping`` (``"contact-mass"``,
         ``"reduced-mass"``), ``rescale``, ``skin`` (``d``), ``snapshot_every``.
 
-    Returns :func:`haff.read_run` of ``out``. Bad scene values raise ``ValueError`` with
-    the simulator's one-line message; a run stopped by its health checks raises
+    Returns :func:`haff.read_run` of ``out``. Bad scene values raise
+    :class:`haff.ArgumentError` (a ``ValueError``) with the simulator's one-line message and
+    the scene key or argument in ``.argument``; a run stopped by its health checks raises
     ``RuntimeError`` (its files are kept). ``KeyboardInterrupt`` stops the run: the
     files and the last checkpoint (every output and every 30 s) are kept, and
     ``run_dem(out=out, resume=True)`` continues it.
     """
     if resume and force:
-        raise ValueError("invalid value force=True for --force: cannot be used with resume=True (--resume)")
+        raise ArgumentError("invalid value True for --force: cannot be used with --resume (resume=True)", "force", "--force")
     if engine is not None and engine not in ("soft", "event"):
-        raise ValueError(f"invalid value {engine!r} for --engine: must be 'soft' or 'event'")
+        raise ArgumentError(f"invalid value {engine!r} for --engine: must be 'soft' or 'event'", "engine", "--engine")
     has_engine = "engine" in _haff.dem_flags()
     if engine == "event" and not has_engine:
-        raise ValueError(
+        raise ArgumentError(
             "invalid value 'event' for --engine: this build of haff has no event-driven "
-            "engine (its `haff dem` has no --engine flag); use engine='soft'"
+            "engine (its `haff dem` has no --engine flag); use engine='soft'",
+            "engine",
+            "--engine",
         )
     out = Path(out)
     given = _load_scene(scene)
@@ -311,7 +315,9 @@ def run_dem(
             msg = lines[-1] if lines else f"haff dem exited with status {proc.returncode}"
         else:
             msg = msg.split(":", 1)[1].strip()
-        raise (ValueError if proc.returncode == 2 else RuntimeError)(msg)
+        if proc.returncode == 2:
+            raise from_library(ValueError(msg))
+        raise RuntimeError(msg)
     return read_run(out)
 
 

@@ -36,11 +36,14 @@ def clean_name(column: str) -> tuple[str, str | None]:
 def _read_csv(path: Path) -> "pd.DataFrame":
     import pandas as pd
 
-    text = path.read_text(encoding="utf-8")
-    header = [ln[1:].strip() for ln in text.splitlines() if ln.startswith("#")]
-    df = pd.read_csv(io.StringIO(text), comment="#", skip_blank_lines=True)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    header = [ln[1:].strip() for ln in lines if ln.startswith("#")]
+    # only whole '#' lines are provenance: a '#' inside a cell is data
+    body = "\n".join(ln for ln in lines if not ln.startswith("#"))
+    df = pd.read_csv(io.StringIO(body), skip_blank_lines=True)
+    raw = [str(c) for c in df.columns]
     names, units = [], {}
-    for c in df.columns:
+    for c in raw:
         name, unit = clean_name(str(c))
         names.append(name)
         units[name] = unit
@@ -48,7 +51,7 @@ def _read_csv(path: Path) -> "pd.DataFrame":
         names = [str(c) for c in df.columns]
         units = {str(c): clean_name(str(c))[1] for c in df.columns}
     df.columns = names
-    df.attrs.update(path=str(path), header=header, units=units, columns=list(map(str, df.columns)))
+    df.attrs.update(path=str(path), header=header, units=units, raw_columns=raw)
     return df
 
 
@@ -57,7 +60,8 @@ def read_table(path: PathLike) -> "pd.DataFrame":
     ``timeseries.csv``) into a DataFrame with clean column names.
 
     ``attrs``: ``units`` (column -> unit string, ``None`` if the column has none),
-    ``header`` (the ``#`` provenance lines, without the ``#``), ``path``.
+    ``header`` (the ``#`` provenance lines, without the ``#``), ``raw_columns`` (the names
+    as the file spells them, units in brackets), ``path``.
     """
     return _read_csv(Path(path))
 
@@ -71,8 +75,10 @@ def read_run(directory: PathLike) -> "pd.DataFrame":
     (``d_min``), ``momentum`` (``sqrt(m T0)``), ``collisions``, ``density_dispersion``,
     ``flow_energy_ratio``, ``scale_factor``, ``steps``. ``attrs``: ``units`` per column,
     ``run`` (``run.json``: scene, backend, stiffness, time step, health and homogeneity
-    verdicts, ...; ``{}`` if absent), ``scene`` (``run["scene"]``), ``status``,
-    ``checkpoint`` (path of ``checkpoint.json`` if there is one), ``path``.
+    verdicts, ...; ``{}`` if absent), ``scene`` (``run["scene"]``), ``status``
+    (``running``, ``interrupted``, ``finished: ...``), ``checkpoint`` (path of
+    ``checkpoint.json`` if there is one), ``header`` and ``raw_columns`` as
+    :func:`read_table`, ``path``.
     """
     d = Path(directory)
     ts = d / "timeseries.csv"

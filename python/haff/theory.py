@@ -9,20 +9,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import warnings
-from typing import TYPE_CHECKING, Any, NamedTuple, Optional, Union
+from typing import TYPE_CHECKING, Any, NamedTuple, Optional, TypedDict, Union, Unpack
 
 import numpy as np
 
 from . import _haff
+from .errors import as_array, as_float, as_uint, bad, from_library
 
 if TYPE_CHECKING:  # pandas is imported when a DataFrame is built
     import pandas as pd
 
 ArrayLike = Union[float, int, "np.ndarray", list, tuple]
-
-#: Largest value of the 64-bit unsigned options (``seed``, ``samples``).
-_U64_MAX = 2**64 - 1
 
 
 class Estimate(NamedTuple):
@@ -35,34 +34,58 @@ class Estimate(NamedTuple):
     error: Any
 
 
-def _uint(value: Any, flag: str, least: int) -> int:
-    """An integer option in ``[least, 2^64)``, checked with the CLI's wording."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"invalid value {value!r} for {flag}: must be an integer >= {least}")
-    v = int(value)
-    if not least <= v <= _U64_MAX:
-        raise ValueError(f"invalid value {v} for {flag}: must be an integer in [{least}, 2^64)")
-    return v
+class Options(TypedDict, total=False):
+    """How each point is evaluated: the options of ``haff gamma`` (one home for
+    :func:`gamma_tilde`, :func:`d_rr`, :func:`d_rs`, :func:`gamma_o`; defaults in
+    :data:`DEFAULTS`).
+
+    method : ``"quadrature"`` (deterministic nested double-exponential rules, the
+        reference), ``"sampling"`` (Monte Carlo over the excluded surfaces) or ``"auto"``
+        (sampling when ``samples`` is given), as ``haff gamma --method``.
+    tol : relative target: the quadrature tolerance (default ``1e-10``) or, for sampling
+        without ``samples``, the relative standard error at which the sampler stops
+        doubling its points (default ``1e-4``; Gamma~ only; a ``RuntimeWarning`` if the cap
+        of 2^30 points per bracket comes first).
+    samples : points per bracket for sampling (``>= 1``; required for D_RR, D_RS,
+        Gamma~_o by sampling).
+    seed : seed of the random streams (sampling); the same seed gives bit-identical
+        numbers whatever the thread count.
+    sampler : ``"lattice"`` (default), ``"importance"`` or ``"naive"``.
+    """
+
+    method: str
+    tol: Optional[float]
+    samples: Optional[int]
+    seed: int
+    sampler: str
 
 
-def _evaluate(
-    quantity: str,
-    args: tuple,
-    method: str,
-    tol: Optional[float],
-    samples: Optional[int],
-    seed: int,
-    sampler: str,
-) -> Estimate:
-    arrays = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in args])
+#: The defaults of :class:`Options` (those of ``haff gamma``).
+DEFAULTS: Options = {"method": "quadrature", "tol": None, "samples": None, "seed": 1, "sampler": "lattice"}
+
+
+def _evaluate(function: str, quantity: str, args: dict, options: dict) -> Estimate:
+    """``quantity`` at every point of the broadcast ``args`` (name -> array-like), with
+    ``options`` (:class:`Options`, unknown keys refused as Python refuses them)."""
+    unknown = set(options) - set(DEFAULTS)
+    if unknown:
+        raise TypeError(f"{function}() got an unexpected keyword argument {sorted(unknown)[0]!r}")
+    o = {**DEFAULTS, **options}
+    arrays = np.broadcast_arrays(*[as_array(name, a) for name, a in args.items()])
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).reshape(-1) for a in arrays]
-    tol = None if tol is None else float(tol)
-    samples = None if samples is None else _uint(samples, "--samples", 1)
-    seed = _uint(seed, "--seed", 0)
-    value, error, met = _haff.evaluate(
-        quantity, *flat, str(method), tol, samples, seed, str(sampler)
-    )
+    tol = None if o["tol"] is None else as_float("tol", o["tol"])
+    samples = None if o["samples"] is None else as_uint("samples", o["samples"], 1)
+    seed = as_uint("seed", o["seed"], 0)
+    for name in ("method", "sampler"):
+        if not isinstance(o[name], str):
+            raise bad(name, o[name], "must be a string")
+    try:
+        value, error, met = _haff.evaluate(quantity, *flat, o["method"], tol, samples, seed, o["sampler"])
+    except ValueError as e:
+        i = getattr(e, "index", None)
+        at = None if shape == () or i is None else tuple(int(k) for k in np.unravel_index(i, shape))
+        raise from_library(e, at) from None
     if not met.all():
         warnings.warn(
             f"{int((~met).sum())} of {met.size} points: the sampler stopped at its sample "
@@ -82,11 +105,11 @@ def gamma_tilde(
     t_r: ArrayLike = 1.0,
     theta: ArrayLike = 2.0 / 3.0,
     *,
-    method: str = "quadrature",
-    tol: Optional[float] = None,
-    samples: Optional[int] = None,
-    seed: int = 1,
-    sampler: str = "lattice",
+    method: str = DEFAULTS["method"],
+    tol: Optional[float] = DEFAULTS["tol"],
+    samples: Optional[int] = DEFAULTS["samples"],
+    seed: int = DEFAULTS["seed"],
+    sampler: str = DEFAULTS["sampler"],
 ) -> Estimate:
     """The cooling coefficient Gamma~ of Eq. (12), in ``d^2``, with its error.
 
@@ -101,82 +124,56 @@ def gamma_tilde(
     t_s, t_r, theta : sphere and rod translational temperatures and the rod rotational
         temperature, ``> 0``, any common unit (only their ratios enter); default
         equipartition ``1, 1, 2/3``.
-    method : ``"quadrature"`` (deterministic nested double-exponential rules, the
-        reference), ``"sampling"`` (Monte Carlo over the excluded surfaces) or ``"auto"``
-        (sampling when ``samples`` is given), as ``haff gamma --method``.
-    tol : relative target: the quadrature tolerance (default ``1e-10``) or, for sampling
-        without ``samples``, the relative standard error at which the sampler stops
-        doubling its points (default ``1e-4``; a ``RuntimeWarning`` if the cap of 2^30
-        points per bracket comes first).
-    samples : points per bracket for sampling (``>= 1``).
-    seed : seed of the random streams (sampling); the same seed gives bit-identical
-        numbers whatever the thread count.
-    sampler : ``"lattice"`` (default), ``"importance"`` or ``"naive"``.
+    method, tol, samples, seed, sampler : how each point is evaluated, see
+        :class:`Options` (quadrature at relative tolerance ``1e-10`` by default).
 
     Returns
     -------
     Estimate(value, error) in ``d^2``: floats for scalar arguments, else arrays of the
     broadcast shape. The points run in parallel (rayon) with the GIL released.
+
+    Raises :class:`haff.ArgumentError` (a ``ValueError``) naming the bad argument, with
+    the CLI's message and, for arrays, the index of the first bad point.
     """
-    return _evaluate("gamma_tilde", (xi, beta, t_s, t_r, theta), method, tol, samples, seed, sampler)
+    options: Options = {"method": method, "tol": tol, "samples": samples, "seed": seed, "sampler": sampler}
+    args = {"xi": xi, "beta": beta, "t_s": t_s, "t_r": t_r, "theta": theta}
+    return _evaluate("gamma_tilde", "gamma_tilde", args, dict(options))
 
 
-def _eq15(quantity: str, xi: ArrayLike, beta: ArrayLike, method, tol, samples, seed, sampler):
-    one = 1.0
-    return _evaluate(quantity, (xi, beta, one, one, 2.0 / 3.0), method, tol, samples, seed, sampler)
+def _eq15(quantity: str, xi: ArrayLike, beta: ArrayLike, options: dict) -> Estimate:
+    """An Eq. (15) quantity: the temperatures do not enter (equipartition is passed)."""
+    args = {"xi": xi, "beta": beta, "t_s": 1.0, "t_r": 1.0, "theta": 2.0 / 3.0}
+    return _evaluate(quantity, quantity, args, options)
 
 
-def d_rr(
-    xi: ArrayLike,
-    *,
-    method: str = "quadrature",
-    tol: Optional[float] = None,
-    samples: Optional[int] = None,
-    seed: int = 1,
-    sampler: str = "lattice",
-) -> Estimate:
+def d_rr(xi: ArrayLike, **options: Unpack[Options]) -> Estimate:
     """``D_RR = <sqrt(1 + (m/2I) X)>_RR`` of Eq. (15), in ``d^2``, with its error.
 
-    ``xi >= 1`` (array-like, broadcast). Quadrature by default (relative tolerance ``tol``,
-    default ``1e-10``, as ``haff gamma``); ``method="sampling"`` needs ``samples``.
-    ``D_RR(1) = 4 pi d^2`` (the sphere-sphere bracket).
+    ``xi >= 1`` (array-like, broadcast). Options as :func:`gamma_tilde` (:class:`Options`):
+    quadrature by default (relative tolerance ``tol``, default ``1e-10``);
+    ``method="sampling"`` needs ``samples``. ``D_RR(1) = 4 pi d^2`` (the sphere-sphere
+    bracket).
     """
-    return _eq15("d_rr", xi, 0.0, method, tol, samples, seed, sampler)
+    return _eq15("d_rr", xi, 0.0, dict(options))
 
 
-def d_rs(
-    xi: ArrayLike,
-    *,
-    method: str = "quadrature",
-    tol: Optional[float] = None,
-    samples: Optional[int] = None,
-    seed: int = 1,
-    sampler: str = "lattice",
-) -> Estimate:
+def d_rs(xi: ArrayLike, **options: Unpack[Options]) -> Estimate:
     """``D_RS = <sqrt(1 + (m/2I) a_1^2)>_RS`` of Eq. (15), in ``d^2``, with its error.
 
-    Closed form for quadrature (error: 4 ulp); ``method="sampling"`` needs ``samples``.
+    ``xi >= 1`` (array-like, broadcast). Closed form for quadrature (error: 4 ulp);
+    ``method="sampling"`` needs ``samples``. Options as :func:`gamma_tilde`.
     """
-    return _eq15("d_rs", xi, 0.0, method, tol, samples, seed, sampler)
+    return _eq15("d_rs", xi, 0.0, dict(options))
 
 
-def gamma_o(
-    xi: ArrayLike,
-    beta: ArrayLike,
-    *,
-    method: str = "quadrature",
-    tol: Optional[float] = None,
-    samples: Optional[int] = None,
-    seed: int = 1,
-    sampler: str = "lattice",
-) -> Estimate:
+def gamma_o(xi: ArrayLike, beta: ArrayLike, **options: Unpack[Options]) -> Estimate:
     """The equipartition cooling coefficient Gamma~_o of Eq. (15), in ``d^2``:
 
     ``Gamma~_o = [beta^2 D_RR + 2 beta (1-beta) D_RS + (1-beta)^2 4 pi] / (sqrt(pi) (2 beta + 3)^{3/2})``.
 
-    ``xi >= 1``, ``beta`` in ``[0, 1]``, broadcast. Options as :func:`d_rr`.
+    ``xi >= 1``, ``beta`` in ``[0, 1]``, broadcast. Options as :func:`gamma_tilde`.
     """
-    return _eq15("gamma_o", xi, beta, method, tol, samples, seed, sampler)
+    return _eq15("gamma_o", xi, beta, dict(options))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,7 +237,10 @@ def hcs(xi: float, beta: float, alpha: float, *, nodes: int = 32) -> CoolingStat
     Returns a :class:`CoolingState`: ``T_R/T_S``, ``theta/T_R``, ``T_R/T`` with their
     errors, ``zeta``, the relaxation rates, and Gamma~/Gamma~_o at the predicted ratios.
     """
-    text = _haff.hcs_json(float(xi), float(beta), float(alpha), _uint(nodes, "--nodes", 1))
+    try:
+        text = _haff.hcs_json(as_float("xi", xi), as_float("beta", beta), as_float("alpha", alpha), as_uint("nodes", nodes, 1))
+    except ValueError as e:
+        raise from_library(e) from None
     d = json.loads(text)
     names = {f.name for f in dataclasses.fields(CoolingState)} - {"extra"}
     known = {k: d.pop(k) for k in list(d) if k in names}
@@ -294,24 +294,31 @@ def evolve(
     """
     import pandas as pd
 
-    def opt(v):
-        return None if v is None else float(v)
+    def opt(name, v):
+        return None if v is None else as_float(name, v)
 
-    (cols, g_o, steps, stopped) = _haff.evolve(
-        float(xi),
-        float(beta),
-        float(alpha),
-        opt(t_s0),
-        opt(t_r0),
-        opt(theta0),
-        float(until_temperature),
-        opt(until_time),
-        float(density),
-        float(tol),
-        _uint(points_per_decade, "--points-per-decade", 1),
-        _uint(nodes, "--nodes", 1),
-        _uint(max_steps, "--max-steps", 1),
-    )
+    starts = {"t_s0": opt("t_s0", t_s0), "t_r0": opt("t_r0", t_r0), "theta0": opt("theta0", theta0)}
+    for name, v in starts.items():  # the CLI checks the three together; name the bad one
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise bad(name, v, "initial temperatures must be finite and > 0")
+    try:
+        (cols, g_o, steps, stopped) = _haff.evolve(
+            as_float("xi", xi),
+            as_float("beta", beta),
+            as_float("alpha", alpha),
+            starts["t_s0"],
+            starts["t_r0"],
+            starts["theta0"],
+            as_float("until_temperature", until_temperature),
+            opt("until_time", until_time),
+            as_float("density", density),
+            as_float("tol", tol),
+            as_uint("points_per_decade", points_per_decade, 1),
+            as_uint("nodes", nodes, 1),
+            as_uint("max_steps", max_steps, 1),
+        )
+    except ValueError as e:
+        raise from_library(e) from None
     df = pd.DataFrame(dict(zip(EVOLVE_UNITS, cols)))
     df.attrs.update(
         units=dict(EVOLVE_UNITS),

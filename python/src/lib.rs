@@ -202,7 +202,7 @@ type Arr<'py> = Bound<'py, PyArray1<f64>>;
 /// in parallel on rayon's pool. Each point is computed by the same deterministic (or
 /// seeded) code whatever thread runs it, so the result does not depend on the thread
 /// count. Returns `(value, error, tolerance_met)`; the first failing point in index order
-/// raises.
+/// raises, its flat index in the exception's `index` attribute.
 #[pyfunction]
 #[pyo3(signature = (quantity, xi, beta, t_s, t_r, theta, method, tol, samples, seed, sampler))]
 #[allow(clippy::too_many_arguments)]
@@ -259,8 +259,11 @@ fn evaluate<'py>(
     let mut value = Vec::with_capacity(n);
     let mut error = Vec::with_capacity(n);
     let mut met = Vec::with_capacity(n);
-    for r in results {
-        let (v, e, m) = r?;
+    for (i, r) in results.into_iter().enumerate() {
+        // the flat index of the failing point, for the package's message (`haff.errors`)
+        let (v, e, m) = r.inspect_err(|err| {
+            let _ = err.value(py).setattr("index", i);
+        })?;
         value.push(v);
         error.push(e);
         met.push(m);

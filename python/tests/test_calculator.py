@@ -122,27 +122,50 @@ def test_d_rr_equals_d_rs_for_spheres():
 
 
 @pytest.mark.parametrize(
-    "call, flag",
+    "call, flag, argument",
     [
-        (lambda: haff.gamma_tilde(3.0, 1.5), "--beta"),
-        (lambda: haff.gamma_tilde(0.5, 0.5), "--xi"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, t_s=-1.0), "--t-s"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, t_r=0.0), "--t-r"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, theta=float("nan")), "--theta"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, method="bogus"), "--method"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, tol=-1e-3), "--tol"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", samples=0), "--samples"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", samples=10, sampler="x"), "--sampler"),
-        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", seed=-1), "--seed"),
-        (lambda: haff.gamma_tilde(np.array([3.0, 2.0]), np.array([0.5, -0.1])), "--beta"),
-        (lambda: haff.d_rr(0.9), "--xi"),
-        (lambda: haff.d_rr(3.0, method="sampling"), "--samples"),
-        (lambda: haff.gamma_o(3.0, 2.0), "--beta"),
+        (lambda: haff.gamma_tilde(3.0, 1.5), "--beta", "beta"),
+        (lambda: haff.gamma_tilde(0.5, 0.5), "--xi", "xi"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, t_s=-1.0), "--t-s", "t_s"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, t_r=0.0), "--t-r", "t_r"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, theta=float("nan")), "--theta", "theta"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, method="bogus"), "--method", "method"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, tol=-1e-3), "--tol", "tol"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", samples=0), "--samples", "samples"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", samples=10, sampler="x"), "--sampler", "sampler"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, method="sampling", seed=-1), "--seed", "seed"),
+        (lambda: haff.gamma_tilde(np.array([3.0, 2.0]), np.array([0.5, -0.1])), "--beta", "beta"),
+        (lambda: haff.gamma_tilde("three", 0.5), "--xi", "xi"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, t_r=[1.0, None]), "--t-r", "t_r"),
+        (lambda: haff.gamma_tilde(3.0, 0.5, tol="small"), "--tol", "tol"),
+        (lambda: haff.d_rr(0.9), "--xi", "xi"),
+        (lambda: haff.d_rr(3.0, method="sampling"), "--samples", "samples"),
+        (lambda: haff.d_rs(np.nan), "--xi", "xi"),
+        (lambda: haff.gamma_o(3.0, 2.0), "--beta", "beta"),
     ],
 )
-def test_bad_arguments_raise_value_error_naming_the_flag(call, flag):
-    with pytest.raises(ValueError, match=flag):
+def test_bad_arguments_raise_value_error_naming_the_argument(call, flag, argument):
+    with pytest.raises(ValueError, match=flag) as e:
         call()
+    assert isinstance(e.value, haff.ArgumentError)
+    assert (e.value.argument, e.value.flag) == (argument, flag)
+
+
+def test_vectorised_error_names_the_first_bad_point():
+    beta = np.full((3, 4), 0.5)
+    beta[1, 2], beta[2, 0] = 1.5, -1.0  # the first bad point in index order is (1, 2)
+    with pytest.raises(haff.ArgumentError) as e:
+        haff.gamma_tilde(np.array([[2.0], [3.0], [4.0]]), beta)
+    assert e.value.argument == "beta" and e.value.index == (1, 2)
+    with pytest.raises(haff.ArgumentError) as scalar:
+        haff.gamma_tilde(3.0, 1.5)
+    assert scalar.value.index is None
+    assert str(e.value) == f"{scalar.value} (at index (1, 2) of the broadcast arguments)"
+
+
+def test_unknown_option_is_a_type_error():
+    with pytest.raises(TypeError, match="d_rr\\(\\) got an unexpected keyword argument 'tolerance'"):
+        haff.d_rr(3.0, tolerance=1e-6)
 
 
 def test_error_message_is_the_clis(cli):

@@ -59,22 +59,27 @@ def test_evolve_sphere_gas_follows_haff_law():
 
 
 @pytest.mark.parametrize(
-    "call, flag",
+    "call, flag, argument",
     [
-        (lambda: haff.hcs(1.0, 0.5, 0.9), "--xi"),
-        (lambda: haff.hcs(2.0, 0.5, 1.5), "--alpha"),
-        (lambda: haff.hcs(2.0, -0.5, 0.9), "--beta"),
-        (lambda: haff.hcs(2.0, 0.5, 0.9, nodes=2), "--nodes"),
-        (lambda: haff.evolve(2.0, 0.5, 1.0), "--until-time"),
-        (lambda: haff.evolve(2.0, 0.5, 0.9, until_temperature=2.0), "--until-temperature"),
-        (lambda: haff.evolve(2.0, 0.5, 0.9, t_s0=-1.0), "--t-s0"),
-        (lambda: haff.evolve(2.0, 0.5, 0.9, density=0.0), "--density"),
-        (lambda: haff.evolve(2.0, 0.5, 0.9, points_per_decade=0), "--points-per-decade"),
+        (lambda: haff.hcs(1.0, 0.5, 0.9), "--xi", "xi"),
+        (lambda: haff.hcs(2.0, 0.5, 1.5), "--alpha", "alpha"),
+        (lambda: haff.hcs(2.0, -0.5, 0.9), "--beta", "beta"),
+        (lambda: haff.hcs(2.0, 0.5, 0.9, nodes=2), "--nodes", "nodes"),
+        (lambda: haff.hcs("2", 0.5, None), "--alpha", "alpha"),
+        (lambda: haff.evolve(2.0, 0.5, 1.0), "--until-time", "until_time"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, until_temperature=2.0), "--until-temperature", "until_temperature"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, t_s0=-1.0), "--t-s0", "t_s0"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, theta0=0.0), "--theta0", "theta0"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, density=0.0), "--density", "density"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, points_per_decade=0), "--points-per-decade", "points_per_decade"),
+        (lambda: haff.evolve(2.0, 0.5, 0.9, max_steps=1.5), "--max-steps", "max_steps"),
     ],
 )
-def test_bad_arguments(call, flag):
-    with pytest.raises(ValueError, match=flag):
+def test_bad_arguments(call, flag, argument):
+    with pytest.raises(ValueError, match=flag) as e:
         call()
+    assert isinstance(e.value, haff.ArgumentError)
+    assert (e.value.argument, e.value.flag) == (argument, flag)
 
 
 def test_hcs_error_message_is_the_clis(cli):

@@ -30,7 +30,7 @@ def test_read_table_clean_names_units_and_header(repo, tmp_path, name):
     assert len(df) > 0
     assert all("[" not in c and " " not in c for c in df.columns)
     raw_header = [ln for ln in path.read_text().splitlines() if not ln.startswith("#")][0].split(",")
-    assert len(df.columns) == len(raw_header)
+    assert len(df.columns) == len(raw_header) and df.attrs["raw_columns"] == raw_header
     for c, raw in zip(df.columns, raw_header):
         unit = df.attrs["units"][c]
         assert raw == (f"{c} [{unit}]" if unit else c)
@@ -40,6 +40,14 @@ def test_read_table_clean_names_units_and_header(repo, tmp_path, name):
     df2 = haff.read_table(bare)
     assert df2.equals(df) and df2.attrs["units"] == df.attrs["units"]
     assert df2.attrs["header"] == [] and (df.attrs["header"] != [] or path.read_text()[0] != "#")
+
+
+def test_read_table_keeps_a_hash_inside_a_cell(tmp_path):
+    p = tmp_path / "t.csv"
+    p.write_text("# provenance\nname,x [d]\nrun#1,2.5\n")
+    df = haff.read_table(p)
+    assert df["name"].tolist() == ["run#1"] and df["x"].tolist() == [2.5]
+    assert df.attrs["units"] == {"name": None, "x": "d"} and df.attrs["header"] == ["provenance"]
 
 
 def test_d_rr_table_agrees_with_the_calculator(repo):
@@ -56,6 +64,8 @@ def test_d_rr_table_agrees_with_the_calculator(repo):
 def test_run_dem_fresh_run_equals_the_clis(cli, tmp_path):
     df = haff.run_dem(out=tmp_path / "py", progress=False, echo=False, **SMALL)
     assert list(df.columns[:6]) == ["time", "tau", "T", "T_S", "T_R", "theta"]
+    assert all(c.isidentifier() for c in df.columns) and set(df.attrs["units"]) == set(df.columns)
+    assert all(u for u in df.attrs["units"].values())  # every column of a run states its unit
     assert df.attrs["units"]["time"] == "d sqrt(m/T0)" and df.attrs["units"]["T"] == "T0"
     assert df.attrs["scene"]["n"] == 256 and df.attrs["scene"]["backend"] == "cpu"
     assert df.attrs["status"].startswith("finished") and df.attrs["checkpoint"]
@@ -210,8 +220,9 @@ def test_keyboard_interrupt_keeps_the_checkpoint_and_resume_finishes(cli, tmp_pa
 def test_existing_run_is_refused_unless_resume_or_force(tmp_path):
     small = dict(SMALL, until_temperature=0.8)
     haff.run_dem(out=tmp_path / "r", progress=False, echo=False, **small)
-    with pytest.raises(ValueError, match="--force"):
+    with pytest.raises(ValueError, match="--force") as e:
         haff.run_dem(out=tmp_path / "r", progress=False, echo=False, **small)
+    assert e.value.argument == "out"
     df = haff.run_dem(out=tmp_path / "r", force=True, progress=False, echo=False, **dict(small, seed=4))
     assert df.attrs["scene"]["seed"] == 4
     with pytest.raises(ValueError, match="--force"):
@@ -223,8 +234,9 @@ def test_engines_and_event_engine():
     if "event" not in haff.engines():
         with pytest.raises(ValueError, match="--engine"):
             haff.run_dem(out="/nonexistent/never-written", engine="event", n=64)
-    with pytest.raises(ValueError, match="--engine"):
+    with pytest.raises(ValueError, match="--engine") as e:
         haff.run_dem(out="/nonexistent/never-written", engine="warp", n=64)
+    assert e.value.argument == "engine"
 
 
 @pytest.mark.skipif("event" not in haff.engines(), reason="no event-driven engine in this build (main without --engine)")
@@ -233,10 +245,15 @@ def test_event_engine_run(tmp_path):
     assert df["T"].iloc[-1] <= 0.5
 
 
-@pytest.mark.parametrize("bad, flag", [(dict(beta=1.5), "beta"), (dict(bogus_key=1), "bogus_key"), (dict(alpha="x"), "--scene")])
-def test_bad_scene_values_raise_value_error(tmp_path, bad, flag):
-    with pytest.raises(ValueError, match=flag):
+@pytest.mark.parametrize(
+    "bad, flag, argument",
+    [(dict(beta=1.5), "--beta", "beta"), (dict(bogus_key=1), "--scene", "bogus_key"), (dict(alpha="x"), "--scene", "alpha"), (dict(n=[1]), "--scene", "n")],
+)
+def test_bad_scene_values_raise_value_error(tmp_path, bad, flag, argument):
+    with pytest.raises(ValueError, match=flag) as e:
         haff.run_dem(out=tmp_path / "bad", progress=False, echo=False, **dict(SMALL, **bad))
+    assert isinstance(e.value, haff.ArgumentError)
+    assert (e.value.argument, e.value.flag) == (argument, flag)
 
 
 def test_progress_fraction_mirrors_the_driver():
