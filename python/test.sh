@@ -20,18 +20,22 @@ if [ "$CARGO_TARGET_DIR" != "$root/target" ]; then
     bin="$CARGO_TARGET_DIR/release/haff"
 fi
 
-echo "python/test.sh: cargo build --release (target/release/haff)" >&2
+echo "python/test.sh [${SECONDS} s]: cargo build --release (target/release/haff)" >&2
 cargo build --release --quiet
 
 if ! "$venv/bin/python" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; then
-    echo "python/test.sh: creating the venv $venv" >&2
+    echo "python/test.sh [${SECONDS} s]: creating the venv $venv" >&2
     rm -rf "$venv"
     python3 -m venv "$venv"
 fi
 "$venv/bin/python" -m pip install -q --disable-pip-version-check -r python/test-requirements.txt
-echo "python/test.sh: building and installing the package (maturin)" >&2
+# the build backend runs the venv's `maturin` executable by name
+export PATH="$venv/bin:$PATH"
+echo "python/test.sh [${SECONDS} s]: building and installing the package (maturin)" >&2
 "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps --force-reinstall ./python
 
 # from the root, so that `import haff` finds the installed package, not python/haff
-echo "python/test.sh: pytest python/tests" >&2
+echo "python/test.sh [${SECONDS} s]: pytest python/tests" >&2
 HAFF_BIN="$bin" "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests
+
+echo "python/test.sh [${SECONDS} s]: done" >&2

@@ -16,6 +16,10 @@ Points: xi uniform in [1.1, 5], beta in [0, 1], T_S = 1, T_R in [0.7, 1.3], thet
   over ``--cli-calls`` calls;
 - ``cli_compute``: the computation time the CLI reports itself (its ``seconds``).
 
+Each in wall time and in CPU time (summed over threads: the Python process's time for the
+vectorised call, the child's user + system time for the CLI); CPU time is the figure the
+other load of a shared machine changes least.
+
 Writes the table ``--out`` (``#`` provenance: commit, threads, CPUs, load averages before
 and after) and prints the README sentence that quotes it (:func:`readme_sentence`, which
 python/tests/test_bench_table.py checks against the README). The thread count is rayon's
@@ -30,6 +34,7 @@ import csv
 import io
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -37,7 +42,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 TABLE = ROOT / "tables" / "python_gamma_cost.csv"
-COLUMNS = ["evaluation", "per_point [s]", "per_point_err [s]", "measurements", "points_per_measurement"]
+COLUMNS = ["evaluation", "wall [s]", "wall_err [s]", "cpu [s]", "cpu_err [s]", "measurements", "points_per_measurement"]
 
 
 def _mean_err(xs):
@@ -59,30 +64,28 @@ def _sig(x: float, err: float) -> str:
 
 def readme_sentence(table: Path = TABLE) -> str:
     """The README's sentence quoting the table (the numbers rounded to their errors)."""
-    rows = {}
-    header = []
-    for ln in table.read_text().splitlines():
-        if ln.startswith("#"):
-            header.append(ln)
-    body = [ln for ln in table.read_text().splitlines() if not ln.startswith("#")]
-    points = {}
-    for r in csv.DictReader(io.StringIO("\n".join(body))):
-        rows[r["evaluation"]] = (float(r["per_point [s]"]), float(r["per_point_err [s]"]), int(r["measurements"]))
-        points[r["evaluation"]] = int(r["points_per_measurement"])
-    v, ve, vn = rows["vectorised"]
-    n = points["vectorised"]
+    lines = table.read_text().splitlines()
+    machine = next(h for h in lines if h.startswith("# machine:"))[len("# machine: "):]
+    body = [ln for ln in lines if not ln.startswith("#")]
+    rows = {r["evaluation"]: r for r in csv.DictReader(io.StringIO("\n".join(body)))}
+
+    def q(name, col, scale):
+        x, e = float(rows[name][f"{col} [s]"]) * scale, float(rows[name][f"{col}_err [s]"]) * scale
+        return f"{_sig(x, e)} ± {_sig(e, e)}"
+
+    n = int(rows["vectorised"]["points_per_measurement"])
     k = len(str(n)) - 1
     n_text = f"10{str(k).translate(str.maketrans('0123456789', '⁰¹²³⁴⁵⁶⁷⁸⁹'))}" if n == 10**k else str(n)
-    s, se, _ = rows["python_scalar"]
-    w, we, wn = rows["cli_wall"]
-    c, ce, _ = rows["cli_compute"]
-    machine = next(h for h in header if h.startswith("# machine:"))[len("# machine: "):]
+    ratio = float(rows["cli_wall"]["wall [s]"]) / float(rows["vectorised"]["wall [s]"])
+    ratio_cpu = float(rows["cli_wall"]["cpu [s]"]) / float(rows["vectorised"]["cpu [s]"])
     return (
-        f"vectorised `gamma_tilde` over {n_text} points: {_sig(v * 1e6, ve * 1e6)} ± {_sig(ve * 1e6, ve * 1e6)} µs per point "
-        f"({vn} repeats); a scalar Python call: {_sig(s * 1e6, se * 1e6)} ± {_sig(se * 1e6, se * 1e6)} µs; "
-        f"`haff gamma --json`: {_sig(w * 1e3, we * 1e3)} ± {_sig(we * 1e3, we * 1e3)} ms per call ({wn} calls; "
-        f"{_sig(c * 1e3, ce * 1e3)} ± {_sig(ce * 1e3, ce * 1e3)} ms of it computing Γ̃, D_RR, D_RS and Γ̃_o), "
-        f"so one CLI call costs about {w / v:.0f} vectorised points ({machine})"
+        f"a vectorised `gamma_tilde` over {n_text} points costs {q('vectorised', 'wall', 1e6)} µs of wall time "
+        f"per point ({q('vectorised', 'cpu', 1e6)} µs of CPU time; {rows['vectorised']['measurements']} calls); "
+        f"a scalar Python call {q('python_scalar', 'wall', 1e6)} µs; `haff gamma --json` "
+        f"{q('cli_wall', 'wall', 1e3)} ms of wall time per call ({q('cli_wall', 'cpu', 1e3)} ms of CPU time, "
+        f"{q('cli_compute', 'wall', 1e3)} ms of it computing Γ̃, D_RR, D_RS and Γ̃_o; {rows['cli_wall']['measurements']} calls). "
+        f"One CLI call costs about {ratio:.0f} vectorised points of wall time ({ratio_cpu:.0f} of CPU time); "
+        f"measured with {machine}"
     )
 
 
@@ -109,29 +112,33 @@ def main():
     method = dict(method="quadrature", tol=1e-10)
 
     haff.gamma_tilde(xi[:10], beta[:10], 1.0, t_r[:10], theta[:10], **method)  # warm the pool
-    vec = []
+    vec, vec_cpu = [], []
     for _ in range(a.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()  # process time: every thread's CPU
         g = haff.gamma_tilde(xi, beta, 1.0, t_r, theta, **method)
         vec.append((time.perf_counter() - t0) / n)
+        vec_cpu.append((time.process_time() - c0) / n)
 
     m = 200
-    t0 = time.perf_counter()
-    scalar = []
+    scalar, scalar_cpu = [], []
     for i in range(m):
-        t1 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         s = haff.gamma_tilde(float(xi[i]), float(beta[i]), 1.0, float(t_r[i]), float(theta[i]), **method)
-        scalar.append(time.perf_counter() - t1)
+        scalar.append(time.perf_counter() - t0)
+        scalar_cpu.append(time.process_time() - c0)
         assert s.value == g.value[i]
 
     cmd = [a.haff] if Path(a.haff).is_file() else [sys.executable, "-m", "haff"]
-    walls, inner = [], []
+    walls, cpus, inner = [], [], []
     for i in range(a.cli_calls):
         args = ["gamma", "--xi", repr(float(xi[i])), "--beta", repr(float(beta[i])), "--t-r", repr(float(t_r[i])),
                 "--theta", repr(float(theta[i])), "--method", "quadrature", "--tol", "1e-10", "--json"]
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         out = subprocess.run([*cmd, *args], capture_output=True, text=True, check=True).stdout
         walls.append(time.perf_counter() - t0)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the finished child's CPU time
+        cpus.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
         j = json.loads(out)
         inner.append(j["seconds"])
         assert j["gamma_tilde"] == g.value[i]  # the same number, bit for bit
@@ -139,15 +146,18 @@ def main():
 
     commit = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     threads = os.environ.get("RAYON_NUM_THREADS", str(os.cpu_count()))
+    nan = (float("nan"), float("nan"))
     rows = [
-        ("vectorised", *_mean_err(vec), a.repeats, n),
-        ("python_scalar", *_mean_err(scalar), m, 1),
-        ("cli_wall", *_mean_err(walls), a.cli_calls, 1),
-        ("cli_compute", *_mean_err(inner), a.cli_calls, 1),
+        ("vectorised", *_mean_err(vec), *_mean_err(vec_cpu), a.repeats, n),
+        ("python_scalar", *_mean_err(scalar), *_mean_err(scalar_cpu), m, 1),
+        ("cli_wall", *_mean_err(walls), *_mean_err(cpus), a.cli_calls, 1),
+        ("cli_compute", *_mean_err(inner), *nan, a.cli_calls, 1),
     ]
     text = io.StringIO()
     text.write(f"# haff {haff.__version__} (commit {commit}) — cost per point of Gamma~ (Eq. 12): vectorised Python call against the CLI (python/benches/gamma_vectorised.py)\n")
-    text.write("# units: seconds of wall time per point (per call for the CLI and the scalar Python call)\n")
+    text.write("# units: seconds per point (per call for the CLI and the scalar Python call): wall = elapsed time; cpu = CPU time summed over threads "
+               "(the vectorised call's process time; the CLI child's user + system time), which the machine's load changes far less; "
+               "cli_compute: the CLI's own `seconds`, no CPU column\n")
     text.write(f"# machine: {os.cpu_count()} CPUs, {threads} rayon threads, 1-min load average {load_before[0]:.1f} before and {load_after[0]:.1f} after\n")
     text.write(f"# method: quadrature at rel. tol 1e-10 on both sides; {n} points xi ~ U[1.1, 5], beta ~ U[0, 1], T_S = 1, T_R ~ U[0.7, 1.3], theta ~ U[0.3, 1] (seed 2026); "
                "vectorised: one call over all points per measurement; python_scalar: one scalar call per point (first 200 points); "
@@ -156,8 +166,11 @@ def main():
     text.write("# errors: standard error of the mean over the measurements\n")
     w = csv.writer(text, lineterminator="\n")
     w.writerow(COLUMNS)
-    for name, v, e, k, p in rows:
-        w.writerow([name, f"{v:.4e}", f"{e:.2e}", k, p])
+    def cell(x, fmt):
+        return "" if x != x else format(x, fmt)  # NaN: not measured (empty, never 0)
+
+    for name, v, e, c, ce, k, p in rows:
+        w.writerow([name, cell(v, ".4e"), cell(e, ".2e"), cell(c, ".4e"), cell(ce, ".2e"), k, p])
     out = Path(a.out)
     tmp = out.with_suffix(".csv.tmp")
     tmp.write_text(text.getvalue())

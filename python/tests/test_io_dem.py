@@ -17,7 +17,7 @@ import pytest
 
 import haff
 
-TABLES = ["d_rr_d_rs.csv", "d_rs_fit.csv", "plateaus.csv", "hcs_ratios.csv", "speed_vs_error.csv"]
+TABLES = ["d_rr_d_rs.csv", "d_rs_fit.csv", "plateaus.csv", "hcs_ratios.csv", "speed_vs_error.csv", "python_gamma_cost.csv"]
 
 # A small, quick scene (spheres and rods, CPU backend; about a second on two cores)
 SMALL = dict(n=256, beta=0.5, xi=2.0, alpha=0.9, seed=3, until_temperature=0.5, backend="cpu")
