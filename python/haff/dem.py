@@ -307,7 +307,7 @@ def run_dem(
     if last is not None:  # the final state, which the polling may have missed
         if not run_scene:
             run_scene = _run_scene(run_json)
-        bar.update(100.0 * _progress_fraction(run_scene, *last[:2], last[2]), f"t = {last[0]:.4g} d sqrt(m/T0), T/T(0) = {last[1]:.4g}", force=True)
+        bar.update(100.0 * _progress_fraction(run_scene, *last), f"t = {last[0]:.4g} d sqrt(m/T0), T/T(0) = {last[1]:.4g}", force=True)
     bar.close()
     if proc.returncode != 0:
         msg = next((ln for ln in reversed(lines) if ln.startswith(("Error:", "error:"))), None)

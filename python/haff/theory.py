@@ -81,7 +81,8 @@ def _evaluate(function: str, quantity: str, args: dict, options: dict) -> Estima
         if not isinstance(o[name], str):
             raise bad(name, o[name], "must be a string")
     try:
-        value, error, met = _haff.evaluate(quantity, *flat, o["method"], tol, samples, seed, o["sampler"])
+        x, b, ts, tr, th = flat
+        value, error, met = _haff.evaluate(quantity, x, b, ts, tr, th, o["method"], tol, samples, seed, o["sampler"])
     except ValueError as e:
         i = getattr(e, "index", None)
         at = None if shape == () or i is None else tuple(int(k) for k in np.unravel_index(i, shape))
@@ -234,8 +235,10 @@ def hcs(xi: float, beta: float, alpha: float, *, nodes: int = 32) -> CoolingStat
     alpha : normal restitution coefficient in ``[0, 1]``.
     nodes : Gauss-Legendre points per direction of the node set, ``[4, 512]``.
 
-    Returns a :class:`CoolingState`: ``T_R/T_S``, ``theta/T_R``, ``T_R/T`` with their
-    errors, ``zeta``, the relaxation rates, and Gamma~/Gamma~_o at the predicted ratios.
+    Returns a :class:`CoolingState`: the dimensionless ratios ``T_R/T_S``, ``theta/T_R``,
+    ``T_R/T`` with their errors, the cooling rate ``zeta = -d ln T/dt`` and the relaxation
+    rates (per ``n d^2 sqrt(T/m)``), and Gamma~, Gamma~_o (``d^2``) at the predicted ratios.
+    Raises :class:`haff.ArgumentError` (a ``ValueError``) naming the bad argument.
     """
     try:
         text = _haff.hcs_json(as_float("xi", xi), as_float("beta", beta), as_float("alpha", alpha), as_uint("nodes", nodes, 1))
@@ -290,7 +293,8 @@ def evolve(
     ``T_S`` (NaN at ``beta = 1``), ``T_R``, ``theta`` (in ``T0 = T(0)``). ``attrs`` holds
     ``units`` (per column), ``gamma_tilde_o`` (``d^2``), ``steps`` (accepted, rejected),
     ``stopped`` and the arguments. A run that runs out of ``max_steps`` returns the rows
-    computed so far with a ``RuntimeWarning`` (the CLI exits 1 there).
+    computed so far with a ``RuntimeWarning`` (the CLI exits 1 there). Bad arguments raise
+    :class:`haff.ArgumentError` (a ``ValueError``) naming the argument.
     """
     import pandas as pd
 
