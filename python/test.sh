@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The Python half of the README's test command (`... && cargo test --release &&
 # python/test.sh`); also runs on its own on a clean clone. Steps:
-#  1. `cargo build --release`: target/release/haff at this commit (a no-op when it is fresh;
-#     the tests compare the package with this binary, provenance lines included);
+#  1. target/release/haff at this commit: `cargo build --release` unless it is fresh (the
+#     tests compare the package with this binary, provenance lines included);
 #  2. a virtual environment in target/py-venv (created when missing or broken; override
 #     with HAFF_VENV) with python/test-requirements.txt installed from PyPI (nothing else
 #     is fetched but the crates cargo fetches from crates.io);
@@ -20,8 +20,23 @@ if [ "$CARGO_TARGET_DIR" != "$root/target" ]; then
     bin="$CARGO_TARGET_DIR/release/haff"
 fi
 
-echo "python/test.sh [${SECONDS} s]: cargo build --release (target/release/haff)" >&2
-cargo build --release --quiet
+# Fresh: the binary names this commit (its provenance; HAFF_COMMIT when set) and no source
+# file is newer than it. `cargo test --release` leaves such a binary, built with the
+# dev-dependencies' features, which a plain `cargo build` would compile again (~2 min).
+fresh() {
+    local v want
+    [ -x "$bin" ] || return 1
+    v="$("$bin" --version 2>/dev/null)" || return 1
+    want="${HAFF_COMMIT:-$(git rev-parse --short=12 HEAD 2>/dev/null)}" || return 1
+    [ -n "$want" ] && [[ "$v" == *"(commit ${want:0:12})"* ]] || return 1
+    [ -z "$(find src shaders Cargo.toml Cargo.lock -newer "$bin" -print -quit)" ]
+}
+if fresh; then
+    echo "python/test.sh [${SECONDS} s]: $bin is fresh ($("$bin" --version))" >&2
+else
+    echo "python/test.sh [${SECONDS} s]: cargo build --release (target/release/haff missing or stale)" >&2
+    cargo build --release --quiet
+fi
 
 if ! "$venv/bin/python" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2>/dev/null; then
     echo "python/test.sh [${SECONDS} s]: creating the venv $venv" >&2
