@@ -43,3 +43,31 @@ fn splice_replaces_only_the_block() {
     assert_ne!(report::extract(&doc), report::extract(&out));
     assert!(report::splice("no markers", &new).is_err());
 }
+
+/// The README's event-engine benchmark sentence (between `<!-- event-bench -->` markers)
+/// quotes only numbers found in the committed `tables/event_bench.csv` (written by
+/// `benches/event_bench.sh`): every number of two or more characters in the block must
+/// occur in the table's text.
+#[test]
+fn readme_event_bench_numbers_come_from_the_table() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let table = std::fs::read_to_string(root.join("tables/event_bench.csv")).unwrap();
+    let (a, b) = ("<!-- event-bench -->", "<!-- /event-bench -->");
+    let start = readme.find(a).expect("README has the event-bench block") + a.len();
+    let end = start + readme[start..].find(b).expect("event-bench block closed");
+    let block = &readme[start..end];
+    let mut quoted = 0;
+    for tok in block.split(|c: char| !(c.is_ascii_digit() || c == '.')) {
+        let tok = tok.trim_matches('.');
+        if tok.len() < 2 || !tok.chars().any(|c| c.is_ascii_digit()) {
+            continue;
+        }
+        assert!(
+            table.contains(tok),
+            "README event-bench number {tok} is not in tables/event_bench.csv"
+        );
+        quoted += 1;
+    }
+    assert!(quoted >= 5, "the block quotes only {quoted} numbers");
+}

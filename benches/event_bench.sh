@@ -1,0 +1,90 @@
+#!/bin/bash
+# Event engine benchmarks (issue 8), end to end through `haff dem --engine event`, every
+# figure appended to tables/event_bench.csv with the machine's load average:
+#   throughput  events/s and collisions/s for spheres (beta = 0) and rods (beta = 0.5, xi = 3)
+#               at N in $SIZES: two runs of the same seed to until_time T1 and T2 (the
+#               second is the first continued: same seed, deterministic), the rates are the
+#               differences (T1 .. T2) so set-up and warm-up drop out;
+#   cooling     N = 4096, beta = 0.5, xi = 3, alpha = 0.9, eta = 0.007 to T/T(0) = 0.3, 0.1,
+#               0.03, 0.01: wall time per collision in each interval (flat?);
+#   big         N = $BIG spheres to T/T(0) = $BIG_T with /usr/bin/time -v (wall, peak RSS).
+# alpha = 0.9, eta = 0.007 throughout; quick re-collisions (TC rule) are counted apart.
+# Usage: benches/event_bench.sh [throughput|cooling|big]...   (default: all three)
+set -euo pipefail
+BIN=${HAFF:-target/release/haff}
+CSV=${CSV:-tables/event_bench.csv}
+SIZES=${SIZES:-"4096 32768 262144"}
+BIG=${BIG:-1000000}
+BIG_T=${BIG_T:-0.8}
+OUT=$(mktemp -d)
+trap 'rm -rf "$OUT"' EXIT
+if [ ! -s "$CSV" ]; then
+  cat > "$CSV" <<'EOF'
+# haff event-engine benchmarks (issue 8), written by benches/event_bench.sh; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
+# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-5 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big only); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
+case,N,beta,interval,events,collisions,quick,quick_fraction,wall_s,user_s,events_per_s,collisions_per_s,events_per_cpu_s,collisions_per_cpu_s,cpu_us_per_collision,peak_rss_mib,load_1min
+EOF
+fi
+
+# run NAME ARGS...: haff dem --engine event ARGS under /usr/bin/time -v; prints
+# "events collisions quick wall user rss_mib"
+run() {
+  local name=$1; shift
+  rm -rf "${OUT:?}/$name"
+  /usr/bin/time -v "$BIN" dem --engine event --xi 3 --alpha 0.9 --eta 0.007 --quiet \
+    --out "$OUT/$name" "$@" 2> "$OUT/$name.time" > /dev/null
+  python3 - "$OUT/$name/run.json" "$OUT/$name.time" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+w = r["engine_work"]
+t = open(sys.argv[2]).read().splitlines()
+def f(key):
+    return [l for l in t if key in l][0].split()[-1]
+wall = r["wall_time_s_this_invocation"]
+print(w["events"], w["collisions"], w["quick_recollisions"], wall, f("User time"),
+      int(f("Maximum resident")) / 1024)
+PY
+}
+load() { cut -d' ' -f1 /proc/loadavg; }
+row() { # case n beta interval a(6 numbers) b(6 numbers)
+  python3 - "$@" <<'PY' >> "$CSV"
+import sys
+case, n, beta, interval = sys.argv[1:5]
+a = [float(x) for x in sys.argv[5:11]]
+b = [float(x) for x in sys.argv[11:17]]
+load = sys.argv[17]
+ev, co, qu, wall, user = (b[i] - a[i] for i in range(5))
+rss = f"{b[5]:.0f}" if a[0] == 0 else ""
+print(f"{case},{n},{beta},{interval},{ev:.0f},{co:.0f},{qu:.0f},{qu/co:.3f},{wall:.2f},{user:.2f},"
+      f"{ev/wall:.4g},{co/wall:.4g},{ev/user:.4g},{co/user:.4g},{1e6*user/co:.3g},{rss},{load}")
+PY
+}
+
+for what in ${@:-throughput cooling big}; do
+  case $what in
+  throughput)
+    for BETA in 0 0.5; do
+      for N in $SIZES; do
+        # ~1 (T1) and ~3 (T2) collisions per particle at eta = 0.007
+        # spheres t = 10..110 (~5 collisions per particle), rods t = 10..20 (more per unit time)
+        T2=$([ "$BETA" = 0 ] && echo 110 || echo 20)
+        a=$(run a --n "$N" --beta "$BETA" --until-time 10)
+        b=$(run b --n "$N" --beta "$BETA" --until-time "$T2")
+        row throughput "$N" "$BETA" "t=10..$T2" $a $b "$(load)"
+        tail -1 "$CSV"
+      done
+    done ;;
+  cooling)
+    prev="0 0 0 0 0 0"; from=1
+    for T in 0.3 0.1 0.03 0.01; do
+      b=$(run c --n 4096 --beta 0.5 --until-temperature "$T")
+      row cooling 4096 0.5 "T/T0=$from..$T" $prev $b "$(load)"
+      tail -1 "$CSV"
+      prev=$b; from=$T
+    done ;;
+  big)
+    b=$(run big --n "$BIG" --beta 0 --until-temperature "$BIG_T")
+    row big "$BIG" 0 "T/T0=1..$BIG_T" 0 0 0 0 0 0 $b "$(load)"
+    tail -1 "$CSV" ;;
+  esac
+done
