@@ -493,9 +493,9 @@ impl EventEngine {
         }
     }
 
-    /// Particle `i` as a contact body at time `t` (free flight from its local time).
+    /// Centre of particle `i` at time `t` (free flight from its local time, wrapped).
     #[inline]
-    fn body_at(&self, i: usize, t: f64) -> Body {
+    fn position_at(&self, i: usize, t: f64) -> [f64; 3] {
         let h = t - self.tl[i];
         let mut x = self.x[i];
         let v = self.v[i];
@@ -503,6 +503,25 @@ impl EventEngine {
             x[c] += v[c] * h;
         }
         wrap(&mut x, self.p.box_len);
+        x
+    }
+
+    /// Contact reach `R + L` of particle `i` (the radius of its bounding sphere).
+    #[inline]
+    fn reach_of(&self, i: usize) -> f64 {
+        if i >= self.ns {
+            self.p.rod_radius + self.p.rod_half_length
+        } else {
+            self.p.sphere_radius
+        }
+    }
+
+    /// Particle `i` as a contact body at time `t` (free flight from its local time).
+    #[inline]
+    fn body_at(&self, i: usize, t: f64) -> Body {
+        let h = t - self.tl[i];
+        let x = self.position_at(i, t);
+        let v = self.v[i];
         if i >= self.ns {
             let k = i - self.ns;
             Body {
@@ -604,9 +623,28 @@ impl EventEngine {
                 if ku == i {
                     continue;
                 }
-                let bk = self.body_at(ku, now);
-                let r = min_image(bi.x, bk.x, b);
+                // the partner's centre first: most pairs are out of reach, and turning a
+                // rod's axis to `now` (a sine and a cosine) is then not needed
+                let xk = self.position_at(ku, now);
+                let r = min_image(bi.x, xk, b);
                 let horizon = best.t - now;
+                let rod_k = ku >= self.ns;
+                if bi.rod || rod_k {
+                    let dv = [
+                        self.v[ku][0] - bi.v[0],
+                        self.v[ku][1] - bi.v[1],
+                        self.v[ku][2] - bi.v[2],
+                    ];
+                    let reach = bi.radius + bi.half_len + self.reach_of(ku);
+                    match predict::within_reach(r, dv, reach) {
+                        Some((t_in, _)) if t_in <= horizon => {}
+                        _ => {
+                            st.pairs += 1;
+                            continue;
+                        }
+                    }
+                }
+                let bk = self.body_at(ku, now);
                 let tau = if !bi.rod && !bk.rod {
                     let dv = [bk.v[0] - bi.v[0], bk.v[1] - bi.v[1], bk.v[2] - bi.v[2]];
                     st.pairs += 1;

@@ -131,7 +131,13 @@ pub fn fly(b: &Body, tau: f64) -> Body {
 /// Gap, normal velocity and contact region of the pair at `τ`.
 #[inline]
 pub fn gap_at(a: &Body, b: &Body, tau: f64, inv_inertia: f64) -> (f64, f64, u8, ContactGeometry) {
-    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    gap_of(&fly(a, tau), &fly(b, tau), inv_inertia)
+}
+
+/// [`gap_at`] of a pair already flown to the time of interest.
+#[inline]
+fn gap_of(fa: &Body, fb: &Body, inv_inertia: f64) -> (f64, f64, u8, ContactGeometry) {
+    let (a, b) = (fa, fb);
     let g = geometry(&fa, &fb, f64::INFINITY);
     let k = normal_kinematics(&fa, &fb, &g, inv_inertia);
     let cap = |s: f64, l: f64| (l == 0.0 || s.abs() >= l) as u8;
@@ -154,8 +160,8 @@ pub fn gap_at(a: &Body, b: &Body, tau: f64, inv_inertia: f64) -> (f64, f64, u8, 
 /// `√(2F/M)` instead of the conservative-advancement step `gap/V`.
 /// Returns that step, or 0 when the bound says nothing (`F ≤ 0`).
 #[inline]
-fn line_step(a: &Body, b: &Body, tau: f64, rho: f64) -> f64 {
-    let (fa, fb) = (fly(a, tau), fly(b, tau));
+fn line_step(a: &Body, b: &Body, rho: f64) -> f64 {
+    let (fa, fb) = (a, b); // flown to the time of interest by the caller
     let r = [fb.x[0] - fa.x[0], fb.x[1] - fa.x[1], fb.x[2] - fa.x[2]];
     let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
     let rr = a.radius + b.radius;
@@ -228,8 +234,8 @@ fn line_step(a: &Body, b: &Body, tau: f64, rho: f64) -> f64 {
 /// `h = 0` is taken as `start` (the gap computed from the closest points, equal to `c₀ −
 /// L_a|a₀| − L_b|b₀|` up to round-off).
 #[inline]
-fn slab_step(a: &Body, b: &Body, tau: f64, g: &ContactGeometry, start: f64, target: f64) -> f64 {
-    let (fa, fb) = (fly(a, tau), fly(b, tau));
+fn slab_step(a: &Body, b: &Body, g: &ContactGeometry, start: f64, target: f64) -> f64 {
+    let (fa, fb) = (a, b); // flown to the time of interest by the caller
     let n = g.normal;
     let dv = [b.v[0] - a.v[0], b.v[1] - a.v[1], b.v[2] - a.v[2]];
     let c1 = dot(n, dv);
@@ -336,11 +342,11 @@ fn slab_step(a: &Body, b: &Body, tau: f64, g: &ContactGeometry, start: f64, targ
 /// stay `≥ 0`; 0 when the region is side–side (see [`line_step`]) or a slope is already
 /// negative.
 #[inline]
-fn end_step(a: &Body, b: &Body, tau: f64, g: &ContactGeometry, target: f64) -> f64 {
+fn end_step(a: &Body, b: &Body, g: &ContactGeometry, target: f64) -> f64 {
     let is_end =
         |body: &Body, s: f64| !body.rod || body.half_len == 0.0 || s.abs() >= body.half_len;
     let (end_a, end_b) = (is_end(a, g.s_a), is_end(b, g.s_b));
-    let (fa, fb) = (fly(a, tau), fly(b, tau));
+    let (fa, fb) = (a, b); // flown to the time of interest by the caller
     // orient so that `q` carries an end; `p` is the other body (side or end)
     let (p, fp, sp, q, fq, sq) = match (end_a, end_b) {
         (_, true) => (a, &fa, g.s_a, b, &fb, g.s_b),
@@ -484,7 +490,8 @@ pub fn rod_pair(
         if t > t_end {
             return PairOutcome::Clear;
         }
-        let (f, vn, region, geo) = gap_at(a, b, t, inv_inertia);
+        let (fa, fb) = (fly(a, t), fly(b, t));
+        let (f, vn, region, geo) = gap_of(&fa, &fb, inv_inertia);
         st.ca_steps += 1;
         steps += 1;
         if f <= CONTACT_GAP {
@@ -503,9 +510,9 @@ pub fn rod_pair(
             };
             let step = (f.max(0.0) / speed)
                 .max(grow.min(cap))
-                .max(line_step(a, b, t, reach))
-                .max(slab_step(a, b, t, &geo, f, -MAX_SKIP_OVERLAP))
-                .max(end_step(a, b, t, &geo, -MAX_SKIP_OVERLAP));
+                .max(line_step(&fa, &fb, reach))
+                .max(slab_step(&fa, &fb, &geo, f, -MAX_SKIP_OVERLAP))
+                .max(end_step(&fa, &fb, &geo, -MAX_SKIP_OVERLAP));
             if !step.is_finite() {
                 return PairOutcome::Clear;
             }
@@ -531,9 +538,9 @@ pub fn rod_pair(
             f64::INFINITY
         };
         let step = ca
-            .max(line_step(a, b, t, reach))
-            .max(slab_step(a, b, t, &geo, f, 0.5 * CONTACT_GAP))
-            .max(end_step(a, b, t, &geo, 0.5 * CONTACT_GAP));
+            .max(line_step(&fa, &fb, reach))
+            .max(slab_step(&fa, &fb, &geo, f, 0.5 * CONTACT_GAP))
+            .max(end_step(&fa, &fb, &geo, 0.5 * CONTACT_GAP));
         if !step.is_finite() {
             return PairOutcome::Clear;
         }
