@@ -68,10 +68,18 @@ use serde::{Deserialize, Serialize};
 
 /// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick and
 /// is carried out elastically (Luding & McNamara's TC model, Granular Matter 1, 113
-/// (1998)): two rods in a near line contact can otherwise rock with ever shorter
-/// intervals into a finite-time collapse. The mean free time is `O(10)` in these units,
-/// so the rule touches a negligible fraction of collisions; their number is reported.
-pub const QUICK_RECOLLISION: f64 = 1e-5;
+/// (1998), whose window is the contact duration `t_c` of the corresponding soft
+/// particles): a rod's end pressed against another rod (or a sphere against a turning
+/// rod) bounces with ever shorter intervals into a finite-time collapse, where the soft
+/// model has one enduring contact. The soft engine's contact lasts `t_c ≈ π δ/v ≈ 3·10⁻²`
+/// at its designed overlap `δ = 10⁻² d` and thermal speeds; the window is a thirtieth of
+/// that. Each elastic bounce of such a chattering pair keeps the normal velocity it had
+/// when the interval fell below the window, so the window sets how many bounces an
+/// enduring contact takes (about its duration over the window): at `10⁻⁵` a rod resting
+/// on another rod took up to 10⁵ bounces at ξ = 4 and tripped the collapse guard; at
+/// `10⁻³` it takes hundreds. The mean free time is `O(10)` in these units, so genuine
+/// binary collisions are not touched; the number of quick re-collisions is reported.
+pub const QUICK_RECOLLISION: f64 = 1e-3;
 /// Quick re-collisions within one advance before the collapse guard may stop the run.
 pub const COLLAPSE_MIN: u64 = 10_000;
 /// Fraction of the events of one advance that quick re-collisions must exceed to stop: the
