@@ -43,6 +43,15 @@ pub trait Backend {
     fn overlap_round_off(&self) -> f64 {
         8.0 * f64::EPSILON / 2.0 * 4.0
     }
+    /// Contacts that began between a pair the backend's own schedule had ruled out (the
+    /// CPU's lazy free flight: [`CpuSystem::schedule_misses`]), if it checks for them.
+    fn schedule_misses(&self) -> Option<u64> {
+        None
+    }
+    /// The first pair counted by [`Backend::schedule_misses`], if any.
+    fn first_schedule_miss(&self) -> Option<(u32, u32)> {
+        None
+    }
     /// Counters of the work done, for run.json.
     fn work_report(&self) -> Option<serde_json::Value> {
         None
@@ -103,6 +112,12 @@ impl Backend for CpuSystem {
     }
     fn work_report(&self) -> Option<serde_json::Value> {
         serde_json::to_value(self.stats()).ok()
+    }
+    fn schedule_misses(&self) -> Option<u64> {
+        Some(CpuSystem::schedule_misses(self))
+    }
+    fn first_schedule_miss(&self) -> Option<(u32, u32)> {
+        CpuSystem::first_schedule_miss(self)
     }
     fn energy_round_off(&self) -> f64 {
         f64_sum_round_off(self.state_len())

@@ -194,6 +194,16 @@ impl Engine for SoftEngine<'_> {
         if !finite {
             return Err("a kinetic energy, the momentum or an overlap is not finite".into());
         }
+        if let Some(m) = self.backend.schedule_misses().filter(|&m| m > 0) {
+            let pair = self
+                .backend
+                .first_schedule_miss()
+                .map(|(i, j)| format!(" (first: particles {i} and {j})"))
+                .unwrap_or_default();
+            return Err(format!(
+                "the lazy free-flight schedule missed {m} contact start(s){pair}: a pair it had ruled out was found touching, so a contact force was not applied; this is a bug in haff's CPU backend, please report it with the scene (--backend gpu does not use the schedule)"
+            ));
+        }
         let bound = self.overlap_bound();
         if peak > bound {
             return Err(format!(
@@ -245,6 +255,14 @@ impl Engine for SoftEngine<'_> {
                 "overlap_stop [d]": self.overlap_bound(),
                 "energy_growth_check": "stop if T grows by more than the elastic energy stored at the previous check plus the round-off of the two temperatures (alpha < 1)",
                 "energy_round_off [relative]": self.backend.energy_round_off(),
+                "lazy_schedule_check": match self.backend.schedule_misses() {
+                    Some(m) => serde_json::json!({
+                        "rule": "stop if a contact begins between a pair the lazy free-flight schedule had ruled out (checked at every window start and epoch boundary)",
+                        "missed_contact_starts": m,
+                        "first_pair": self.backend.first_schedule_miss(),
+                    }),
+                    None => serde_json::Value::Null,
+                },
             },
             "backend_work": self.backend.work_report(),
         });

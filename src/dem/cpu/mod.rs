@@ -112,6 +112,38 @@ pub struct CpuSystem {
     stats: CpuStats,
     /// Smallest active set / system stepped / built on several threads.
     par_min: (usize, usize),
+    /// Run-time check of the lazy schedule (see [`CpuSystem::schedule_misses`]).
+    check: ScheduleCheck,
+}
+
+/// What the run-time check of the lazy schedule keeps between epochs, and the switches of
+/// the schedule (the reference mode and the test hook).
+#[derive(Debug, Clone)]
+struct ScheduleCheck {
+    /// Contacts found begun between a pair the schedule had ruled out (see
+    /// [`CpuSystem::schedule_misses`]).
+    misses: u64,
+    /// The first such pair (global indices) and the step of the epoch it was found at.
+    first: Option<(u32, u32)>,
+    /// Pairs `(i < j)` touching at the end of the last epoch, sorted (`None` before the
+    /// first epoch of this object: a restored system has no record of them).
+    touching_end: Option<Vec<(u32, u32)>>,
+    /// Integrate every particle at every step (the reference the lazy scheme must equal).
+    every_particle: bool,
+    /// Factor on the point speeds the schedule uses (1; < 1 only to test the check).
+    speed_factor: f64,
+}
+
+impl Default for ScheduleCheck {
+    fn default() -> Self {
+        ScheduleCheck {
+            misses: 0,
+            first: None,
+            touching_end: None,
+            every_particle: false,
+            speed_factor: 1.0,
+        }
+    }
 }
 
 impl CpuSystem {
@@ -179,6 +211,7 @@ impl CpuSystem {
             slot: vec![],
             stats: CpuStats::default(),
             par_min: (PAR_MIN_ACTIVE, PAR_MIN_BUILD),
+            check: ScheduleCheck::default(),
         }
         .with_reduced_ss()
     }
@@ -194,6 +227,34 @@ impl CpuSystem {
     /// arithmetic is the same as on one thread).
     pub fn parallel_everywhere(&mut self) {
         self.par_min = (1, 1);
+    }
+
+    /// Integrate every particle at every step instead of only those the lazy schedule
+    /// activates (the reference of the lazy scheme; same contact law, same Verlet step).
+    pub fn step_every_particle(&mut self, on: bool) {
+        self.check.every_particle = on;
+    }
+
+    /// Test hook: scale the point speeds the lazy schedule assumes by `f` (`f < 1`
+    /// deliberately violates its bound, so that [`Self::schedule_misses`] must fire).
+    #[doc(hidden)]
+    pub fn understate_speeds_for_test(&mut self, f: f64) {
+        self.check.speed_factor = f;
+    }
+
+    /// Contacts that began between a pair the lazy free-flight schedule had ruled out, so
+    /// far: a pair found overlapping (by more than 10⁻¹² d, far below the overlap of a
+    /// step's approach) that was not touching at its last force evaluation, at a window's
+    /// start or an epoch's end; or a pair touching when the Verlet lists are rebuilt that
+    /// was not touching at the end of the previous epoch (a broken epoch guard). Either
+    /// means a contact force was missed: 0 in a healthy run (the driver stops otherwise).
+    pub fn schedule_misses(&self) -> u64 {
+        self.check.misses
+    }
+
+    /// The first pair (global particle indices) counted by [`Self::schedule_misses`].
+    pub fn first_schedule_miss(&self) -> Option<(u32, u32)> {
+        self.check.first
     }
 
     /// The model being integrated.

@@ -29,6 +29,24 @@ pub(super) struct Schedule {
     pub(super) a_bound: f64,
     /// … plus `max S` times `k Δt`.
     pub(super) s_bound: f64,
+    /// Missed contact starts found this epoch (see [`CpuSystem::schedule_misses`]).
+    pub(super) misses: u64,
+    /// The first of them.
+    pub(super) first_miss: Option<(u32, u32)>,
+}
+
+/// Overlap beyond which a pair counts as touching for the schedule check (units of `d`):
+/// above the round-off of the gap (~10⁻¹⁶ d), far below the overlap a contact reaches
+/// in its first step (`v Δt ≈ 10⁻³ d`).
+const MISS_MARGIN: f64 = 1e-12;
+
+impl Schedule {
+    /// Record a missed contact start of the pair `(i, j)`.
+    fn miss(&mut self, i: usize, j: usize) {
+        self.misses += 1;
+        self.first_miss
+            .get_or_insert((i.min(j) as u32, i.max(j) as u32));
+    }
 }
 
 impl CpuSystem {
@@ -55,7 +73,10 @@ impl CpuSystem {
             e_max: (0..n).map(|i| self.kinetic2(i)).fold(0.0, f64::max),
             a_bound: 0.0,
             s_bound: 0.0,
+            misses: 0,
+            first_miss: None,
         };
+        self.check_epoch_start(&lists, &mut sc);
         sc.s_bound = sc.speed.iter().cloned().fold(0.0, f64::max);
         let lever = if self.axis.is_empty() {
             1.0
@@ -87,7 +108,7 @@ impl CpuSystem {
             let i = i as usize;
             for e in lists.off[i] as usize..lists.off[i + 1] as usize {
                 let j = lists.nbr[e] as usize;
-                if j > i && self.schedule_pair(&mut sc, e, i, j, 0, w, dt, 0.0) {
+                if j > i && self.schedule_pair(&mut sc, e, i, j, 0, w, dt, 0.0, true) {
                     // may touch in the first window: due now
                     sc.stamp[e] = sc.stamp[e].wrapping_add(1);
                     let st = sc.stamp[e];
@@ -139,6 +160,7 @@ impl CpuSystem {
                 break;
             }
         }
+        self.check_epoch_end(&lists, &mut sc, k, dt);
         self.stats.epochs += 1;
         self.stats.steps += k;
         // everybody to step k
@@ -227,6 +249,8 @@ impl CpuSystem {
     /// of the window before the first one in which it could touch (gap `g`, closing speed
     /// at most `S_i + S_j`: no contact before step `k + g/((S_i+S_j) Δt)`). Returns whether
     /// it may touch within the coming window of `w` steps (plus `extra` closing speed).
+    /// `touching`: whether the pair touched at its last force evaluation; an overlap found
+    /// now without it is a contact the schedule missed (counted in `sc.misses`).
     #[allow(clippy::too_many_arguments)]
     pub(super) fn schedule_pair(
         &self,
@@ -238,10 +262,14 @@ impl CpuSystem {
         w: u64,
         dt: f64,
         extra: f64,
+        touching: bool,
     ) -> bool {
-        let s = sc.speed[i] + sc.speed[j] + extra;
+        let s = (sc.speed[i] + sc.speed[j]) * self.check.speed_factor + extra;
         let h = w as f64 * dt;
         let g = self.gap_at(i, j, sc, k, dt, s * h);
+        if g < -MISS_MARGIN && !touching {
+            sc.miss(i, j);
+        }
         if g <= s * h {
             return true;
         }
@@ -279,6 +307,13 @@ impl CpuSystem {
     ) -> Vec<u32> {
         let _ = wl;
         let wi = (k / w) as usize;
+        if self.check.every_particle {
+            sc.prev_active.clear();
+            if wi < sc.buckets.len() {
+                sc.buckets[wi].clear();
+            }
+            return (0..self.pos.len() as u32).collect();
+        }
         let mut act: Vec<u32> = Vec::new();
         let due = if wi < sc.buckets.len() {
             std::mem::take(&mut sc.buckets[wi])
@@ -304,7 +339,7 @@ impl CpuSystem {
             if in_prev(i) || in_prev(j) {
                 continue;
             }
-            if self.schedule_pair(sc, e, i, j, k, w, dt, 0.0) {
+            if self.schedule_pair(sc, e, i, j, k, w, dt, 0.0, lists.flags[e]) {
                 for q in [i, j] {
                     if !sc.mark[q] {
                         sc.mark[q] = true;
@@ -326,7 +361,7 @@ impl CpuSystem {
                 if in_prev(j) && j < i {
                     continue; // evaluated from j's side
                 }
-                if self.schedule_pair(sc, ep, lo, hi, k, w, dt, 0.0) {
+                if self.schedule_pair(sc, ep, lo, hi, k, w, dt, 0.0, lists.flags[ep]) {
                     for q in [lo, hi] {
                         if !sc.mark[q] {
                             sc.mark[q] = true;
@@ -349,7 +384,11 @@ impl CpuSystem {
                 let (lo, hi) = if i < j { (i, j) } else { (j, i) };
                 let s = s_cap + sc.speed[j];
                 let h = w as f64 * dt;
-                if self.gap_at(lo, hi, sc, k, dt, s * h) <= s * h {
+                let g = self.gap_at(lo, hi, sc, k, dt, s * h);
+                if g < -MISS_MARGIN && !lists.flags[e] {
+                    sc.miss(lo, hi);
+                }
+                if g <= s * h {
                     sc.mark[j] = true;
                     act.push(j as u32);
                 }
@@ -399,6 +438,59 @@ impl CpuSystem {
         }
         for (e, &g) in win.gidx.iter().enumerate() {
             lists.flags[g as usize] = win.touching[e];
+        }
+    }
+
+    /// Schedule check at an epoch's start: every pair touching in the new lists must have
+    /// been touching at the end of the last epoch (a pair that was not began its contact
+    /// while the schedule, or the epoch guard, held it apart).
+    fn check_epoch_start(&mut self, lists: &Lists, sc: &mut Schedule) {
+        let Some(prev) = self.check.touching_end.take() else {
+            return;
+        };
+        for &i in &lists.listed {
+            let i = i as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                if j > i && lists.flags[e] && prev.binary_search(&(i as u32, j as u32)).is_err() {
+                    sc.miss(i, j);
+                }
+            }
+        }
+    }
+
+    /// Schedule check at an epoch's end (step `k`, before the dormant particles are
+    /// synchronised): a pair of a particle active in the last window with one that was not,
+    /// found overlapping though not touching at its last force evaluation, is a missed
+    /// contact start. Records the touching pairs for [`Self::check_epoch_start`] and adds
+    /// the epoch's misses to the run's count.
+    fn check_epoch_end(&mut self, lists: &Lists, sc: &mut Schedule, k: u64, dt: f64) {
+        let n = self.pos.len();
+        let mut last = vec![false; n];
+        for &i in &sc.prev_active {
+            last[i as usize] = true;
+        }
+        let mut touching: Vec<(u32, u32)> = Vec::new();
+        for &i in &lists.listed {
+            let i = i as usize;
+            for e in lists.off[i] as usize..lists.off[i + 1] as usize {
+                let j = lists.nbr[e] as usize;
+                if j < i {
+                    continue;
+                }
+                if lists.flags[e] {
+                    touching.push((i as u32, j as u32));
+                } else if last[i] != last[j] && self.gap_at(i, j, sc, k, dt, 0.0) < -MISS_MARGIN {
+                    sc.miss(i, j);
+                    touching.push((i as u32, j as u32));
+                }
+            }
+        }
+        touching.sort_unstable();
+        self.check.touching_end = Some(touching);
+        self.check.misses += sc.misses;
+        if self.check.first.is_none() {
+            self.check.first = sc.first_miss;
         }
     }
 }
