@@ -270,6 +270,9 @@ pub fn run_dem(a: DemArgs) -> anyhow::Result<()> {
         (build_scene(&a, None)?, None)
     };
     let model = scene.model()?;
+    if let Some(ck) = &resume {
+        crate::dem::run::validate_resume(ck, &a.out, &scene, &model)?;
+    }
     crate::resources::check_memory("--n", scene.n, scene.memory_estimate_bytes())?;
     // One writer per run directory; checked once the scene is known to be valid, so a
     // bad flag leaves no directory behind.

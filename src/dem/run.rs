@@ -94,6 +94,87 @@ pub struct Checkpoint {
     /// The exact event-engine state (None for the soft engine).
     #[serde(default)]
     pub event: Option<Box<EventCheckpoint>>,
+    /// SHA-256 (lower-case hex) of the compact JSON of this checkpoint written with this
+    /// field `null`: a resume recomputes it, so a file changed after haff wrote it (a bit
+    /// flip, an edit) is refused.
+    #[serde(default)]
+    pub content_sha256: Option<String>,
+}
+
+impl Checkpoint {
+    /// SHA-256 of the checkpoint's content (the compact JSON with `content_sha256` null;
+    /// serde_json writes every float in its shortest round-trip form, so parsing and
+    /// writing again reproduces the bytes exactly).
+    pub fn content_hash(&self) -> Result<String> {
+        let mut c = self.clone();
+        c.content_sha256 = None;
+        let bytes = serde_json::to_vec(&c).map_err(|e| HaffError::Io {
+            context: "formatting the checkpoint".into(),
+            source: std::io::Error::other(e),
+        })?;
+        Ok(crate::calibrate::sweep::sha256_hex(&bytes))
+    }
+
+    /// Why this checkpoint cannot continue the run of `scene` (issue 11): the particle
+    /// state of its engine against the scene's counts and box
+    /// ([`crate::dem::state::check_restored`] and the engines' own checks), and the driver
+    /// state (finite clock and scale, whole rows, no row later than the clock).
+    pub fn validate(&self, scene: &Scene, model: &Model) -> std::result::Result<(), String> {
+        let (ns, nr) = (scene.n_spheres(), scene.n_rods());
+        if self.scene != *scene {
+            return Err("its scene differs from the run's".into());
+        }
+        match (&self.cpu, &self.state, &self.event) {
+            (Some(c), None, None) => c.validate(ns, nr, model.box_len)?,
+            (None, Some(st), None) => {
+                if st.n_spheres != ns {
+                    return Err(format!(
+                        "it holds {} spheres, the run has {ns}",
+                        st.n_spheres
+                    ));
+                }
+                crate::dem::state::check_restored(
+                    ns,
+                    nr,
+                    model.box_len,
+                    &st.pos,
+                    &st.vel,
+                    &st.axis,
+                    &st.omega,
+                )?
+            }
+            (None, None, Some(e)) => e.validate(&model.particles(), ns, nr)?,
+            _ => return Err("it holds not exactly one engine state".into()),
+        }
+        let d = &self.driver;
+        let (time, scale, t_prev) = (b2f(d.time), b2f(d.scale), b2f(d.t_prev));
+        if !(time.is_finite() && time >= 0.0 && scale.is_finite() && scale > 0.0)
+            || !t_prev.is_finite()
+        {
+            return Err(format!(
+                "its clock (t = {time:e}, scale factor {scale:e}, T = {t_prev:e}) is impossible"
+            ));
+        }
+        if let Some(k) = d.rows.iter().position(|r| r.len() != COLUMNS.len()) {
+            return Err(format!(
+                "row {k} of its time series has {} cells, not {}",
+                d.rows[k].len(),
+                COLUMNS.len()
+            ));
+        }
+        if let Some(last) = d.rows.last() {
+            let cell = |c: usize| last[c].map(b2f);
+            let t_last = cell(0).unwrap_or(f64::NAN);
+            let steps_last = cell(COLUMNS.len() - 1).unwrap_or(f64::NAN);
+            if !(t_last <= time) || !(steps_last <= d.steps as f64) {
+                return Err(format!(
+                    "its last row (t = {t_last:e}, {steps_last} steps) is later than its clock (t = {time:e}, {} steps)",
+                    d.steps
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// How the run ended.
@@ -528,14 +609,16 @@ fn save_checkpoint(backend: &mut dyn Engine, setup: &RunSetup, st: &DriverState)
         EngineCheckpoint::SoftState(s) => (None, Some(s), None),
         EngineCheckpoint::Event(e) => (None, None, Some(e)),
     };
-    let c = Checkpoint {
+    let mut c = Checkpoint {
         version: env!("CARGO_PKG_VERSION").into(),
         scene: setup.scene.clone(),
         driver: st.clone(),
         cpu,
         state,
         event,
+        content_sha256: None,
     };
+    c.content_sha256 = Some(c.content_hash()?);
     let text = serde_json::to_vec(&c).map_err(|e| HaffError::Io {
         context: "formatting the checkpoint".into(),
         source: std::io::Error::other(e),
@@ -614,7 +697,9 @@ pub fn remove_run_files(out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Read a checkpoint written by [`run`].
+/// Read a checkpoint written by [`run`] and verify its checksum: a file that does not
+/// parse, has no checksum or whose content does not match it is refused (`--resume`, exit
+/// 2) with a one-line message.
 pub fn load_checkpoint(out: &Path) -> Result<Checkpoint> {
     let p = checkpoint_path(out);
     let bytes = std::fs::read(&p).map_err(|source| HaffError::Io {
@@ -624,8 +709,49 @@ pub fn load_checkpoint(out: &Path) -> Result<Checkpoint> {
         ),
         source,
     })?;
-    serde_json::from_slice(&bytes).map_err(|e| HaffError::Io {
-        context: format!("parsing {}", p.display()),
-        source: std::io::Error::other(e),
-    })
+    let refuse = |why: String| HaffError::Input {
+        flag: "--resume",
+        message: format!(
+            "{}: {why}; the run cannot be resumed from it (start it again with --force)",
+            p.display()
+        ),
+    };
+    let ck: Checkpoint = serde_json::from_slice(&bytes)
+        .map_err(|e| refuse(format!("not a haff checkpoint ({e})")))?;
+    match &ck.content_sha256 {
+        None => return Err(refuse("it carries no checksum".into())),
+        Some(h) if *h != ck.content_hash()? => {
+            return Err(refuse(
+                "its checksum does not match its content (the file was changed after haff wrote it)"
+                    .into(),
+            ));
+        }
+        Some(_) => {}
+    }
+    Ok(ck)
+}
+
+/// Refuse (`--resume`, exit 2, one line) a checkpoint that cannot continue the run of
+/// `scene` in `out` ([`Checkpoint::validate`]); the run's own `run.json`, when it is
+/// readable, must name the same scene.
+pub fn validate_resume(ck: &Checkpoint, out: &Path, scene: &Scene, model: &Model) -> Result<()> {
+    let p = checkpoint_path(out);
+    let refuse = |why: String| HaffError::Input {
+        flag: "--resume",
+        message: format!(
+            "{}: {why}; the run cannot be resumed from it (start it again with --force)",
+            p.display()
+        ),
+    };
+    ck.validate(scene, model).map_err(refuse)?;
+    let recorded = std::fs::read(out.join("run.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| serde_json::from_value::<Scene>(v.get("scene")?.clone()).ok());
+    if let Some(r) = recorded {
+        if r != *scene {
+            return Err(refuse("its scene differs from the one in run.json".into()).into());
+        }
+    }
+    Ok(())
 }

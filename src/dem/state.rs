@@ -163,6 +163,64 @@ impl State {
     }
 }
 
+/// Largest `||u| − 1|` of a rod axis accepted from a checkpoint: the integrators
+/// renormalise after every rotation, so a written axis is a unit vector to a few ulp.
+pub const AXIS_NORM_TOL: f64 = 1e-9;
+
+/// Why a particle state read back from a checkpoint cannot belong to a run of
+/// `n_spheres` spheres and `n_rods` rods in a periodic box of side `box_len`: array
+/// lengths, finite velocities and angular velocities, centres inside `[0, B]³`, unit rod
+/// axes (to [`AXIS_NORM_TOL`]). One line, naming the first offending particle.
+pub fn check_restored(
+    n_spheres: usize,
+    n_rods: usize,
+    box_len: f64,
+    pos: &[[f64; 3]],
+    vel: &[[f64; 3]],
+    axis: &[[f64; 3]],
+    omega: &[[f64; 3]],
+) -> std::result::Result<(), String> {
+    let n = n_spheres + n_rods;
+    for (what, len, want) in [
+        ("positions", pos.len(), n),
+        ("velocities", vel.len(), n),
+        ("rod axes", axis.len(), n_rods),
+        ("rod angular velocities", omega.len(), n_rods),
+    ] {
+        if len != want {
+            return Err(format!(
+                "it holds {len} {what}, the run has {want} ({n_spheres} spheres, {n_rods} rods)"
+            ));
+        }
+    }
+    let fin = |a: &[f64; 3]| a.iter().all(|x| x.is_finite());
+    for (i, x) in pos.iter().enumerate() {
+        if !x
+            .iter()
+            .all(|c| c.is_finite() && (0.0..=box_len).contains(c))
+        {
+            return Err(format!(
+                "particle {i}: centre {x:?} is not inside the box [0, {box_len}]^3"
+            ));
+        }
+    }
+    if let Some(i) = vel.iter().position(|v| !fin(v)) {
+        return Err(format!("particle {i}: velocity {:?} is not finite", vel[i]));
+    }
+    for (k, (u, w)) in axis.iter().zip(omega).enumerate() {
+        let len = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        if !len.is_finite() || (len - 1.0).abs() > AXIS_NORM_TOL {
+            return Err(format!(
+                "rod {k}: axis {u:?} has length {len:e}, not 1 (to {AXIS_NORM_TOL:e})"
+            ));
+        }
+        if !fin(w) {
+            return Err(format!("rod {k}: angular velocity {w:?} is not finite"));
+        }
+    }
+    Ok(())
+}
+
 /// Raw sums over the particles from which the observables are formed (simulated units;
 /// the caller applies the rescaling factor). Both backends return this.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]

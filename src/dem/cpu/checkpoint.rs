@@ -95,3 +95,55 @@ impl CpuSystem {
         }
     }
 }
+
+impl CpuCheckpoint {
+    /// Why this checkpoint cannot continue a run of `n_spheres` spheres and `n_rods` rods
+    /// in a box of side `box_len` (see [`crate::dem::state::check_restored`]; also the
+    /// forces, torques and the last overlap must be finite).
+    pub fn validate(
+        &self,
+        n_spheres: usize,
+        n_rods: usize,
+        box_len: f64,
+    ) -> std::result::Result<(), String> {
+        if self.n_spheres != n_spheres {
+            return Err(format!(
+                "it holds {} spheres, the run has {n_spheres}",
+                self.n_spheres
+            ));
+        }
+        crate::dem::state::check_restored(
+            n_spheres,
+            n_rods,
+            box_len,
+            &from_bits(&self.pos),
+            &from_bits(&self.vel),
+            &from_bits(&self.axis),
+            &from_bits(&self.omega),
+        )?;
+        let (f, t) = (from_bits(&self.force), from_bits(&self.torque));
+        if f.len() != n_spheres + n_rods || t.len() != n_rods {
+            return Err(format!(
+                "it holds {} forces and {} torques for {} particles and {n_rods} rods",
+                f.len(),
+                t.len(),
+                n_spheres + n_rods
+            ));
+        }
+        if let Some(i) = f
+            .iter()
+            .chain(&t)
+            .position(|a| !a.iter().all(|x| x.is_finite()))
+        {
+            return Err(format!("force or torque number {i} is not finite"));
+        }
+        let ov = f64::from_bits(self.last_max_overlap);
+        if !(ov.is_finite() && ov >= 0.0) || self.last_contacts > (n_spheres + n_rods) as u64 * 64 {
+            return Err(format!(
+                "its last overlap ({ov:e}) or contact count ({}) is impossible",
+                self.last_contacts
+            ));
+        }
+        Ok(())
+    }
+}

@@ -230,6 +230,64 @@ pub struct EventCheckpoint {
     pub stats: EventStats,
 }
 
+impl EventCheckpoint {
+    /// Why this checkpoint cannot continue a run of `n_spheres` spheres and `n_rods` rods
+    /// with particles `p` (issue 11): the particle arrays as in
+    /// [`crate::dem::state::check_restored`], every per-particle array of length `N`, and
+    /// finite local times no later than the clock. Called on resume, before restoring.
+    pub fn validate(
+        &self,
+        p: &Particles,
+        n_spheres: usize,
+        n_rods: usize,
+    ) -> std::result::Result<(), String> {
+        if self.n_spheres != n_spheres {
+            return Err(format!(
+                "it holds {} spheres, the run has {n_spheres}",
+                self.n_spheres
+            ));
+        }
+        crate::dem::state::check_restored(
+            n_spheres,
+            n_rods,
+            p.box_len,
+            &unbits3(&self.pos),
+            &unbits3(&self.vel),
+            &unbits3(&self.axis),
+            &unbits3(&self.omega),
+        )?;
+        let n = n_spheres + n_rods;
+        let lens = [
+            self.local_time.len(),
+            self.counter.len(),
+            self.cell.len(),
+            self.pending.len(),
+            self.last.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(format!(
+                "its per-particle event arrays have lengths {lens:?}, the run has {n} particles"
+            ));
+        }
+        let now = f64::from_bits(self.now);
+        if !(now.is_finite() && now >= 0.0) {
+            return Err(format!("its clock {now:e} is not a finite time >= 0"));
+        }
+        if let Some(i) = self
+            .local_time
+            .iter()
+            .map(|&b| f64::from_bits(b))
+            .position(|t| !(t.is_finite() && t <= now))
+        {
+            return Err(format!(
+                "particle {i}: local time {:e} is not finite or later than the clock {now:e}",
+                f64::from_bits(self.local_time[i])
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The event-driven engine (f64, serial).
 #[derive(Debug, Clone)]
 pub struct EventEngine {
