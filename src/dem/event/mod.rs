@@ -89,6 +89,14 @@ pub const EVENTS_PER_ADVANCE_PER_PARTICLE: u64 = 20;
 pub const MAX_HORIZON: f64 = 100.0;
 /// Relative change of `T` per check above which an elastic run (`α = 1`) is stopped.
 pub const ELASTIC_DRIFT_STOP: f64 = 1e-8;
+/// Largest overlap of hard particles tolerated at a health check (units of `d`; issue
+/// 11): contacts are located to the round-off of the root of the gap (~10⁻¹⁵ d at unit
+/// distances), so a gap below −10⁻⁹ d means a missed or mis-timed collision.
+pub const OVERLAP_STOP: f64 = 1e-9;
+/// Relative growth of `T` per check tolerated at `α < 1`: above the f64 round-off of the
+/// temperature sums ([`crate::dem::backend::f64_sum_round_off`], 2.3·10⁻¹³ for
+/// N ≤ 10⁵) and of a rescaling (2 ε in `v²`).
+pub const ENERGY_GROWTH_STOP: f64 = 1e-12;
 
 const NONE: u32 = u32::MAX;
 
@@ -1001,9 +1009,16 @@ impl Engine for EventEngine {
         if !finite {
             return Err("a kinetic energy or the momentum is not finite".into());
         }
+        // hard particles never overlap: the cell-list scan (O(N)) after every advance
+        let overlap = self.max_overlap();
+        if !(overlap <= OVERLAP_STOP) {
+            return Err(format!(
+                "two hard particles overlap by {overlap:.3e} d (more than {OVERLAP_STOP:e} d): a collision was missed"
+            ));
+        }
         let t_prev = f64::from_bits(mem.t_prev);
         if self.p.alpha < 1.0 {
-            if t > t_prev * (1.0 + 1e-12) {
+            if t > t_prev * (1.0 + ENERGY_GROWTH_STOP) {
                 return Err(format!(
                     "the energy grew at alpha < 1 (T from {t_prev:.15e} to {t:.15e})"
                 ));
@@ -1033,7 +1048,8 @@ impl Engine for EventEngine {
             "cells_per_side": self.grid.nc,
             "cell_side [d]": self.grid.side,
             "health": {
-                "energy_check": format!("stop if T grows at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
+                "energy_check": format!("stop if T grows by more than {ENERGY_GROWTH_STOP:e} relative per check at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
+                "overlap_check": format!("stop if two particles overlap by more than {OVERLAP_STOP:e} d at a check (after every advance)"),
                 "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick and elastic (TC model); stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the events of one advance are quick"),
                 "quick_recollisions": self.stats.quick_recollisions,
             },
