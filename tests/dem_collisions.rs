@@ -203,6 +203,39 @@ fn collide(m: &Model, p: Pair) -> Option<(f64, f64, State, State)> {
     None
 }
 
+/// Like [`collide`], also returning the number of steps in contact.
+fn collide_counting(m: &Model, p: Pair) -> Option<(f64, f64, u64)> {
+    let mut sys = CpuSystem::new(m, &p.state, 0.05).unwrap();
+    let mut last_free = vn(m, &sys.state()).0;
+    let mut steps = 0;
+    for _ in 0..200_000 {
+        sys.step(1);
+        let (v, d) = vn(m, &sys.state());
+        if d > 0.0 {
+            steps += 1;
+        } else if steps > 0 {
+            return Some((last_free, v, steps));
+        } else {
+            last_free = v;
+        }
+    }
+    None
+}
+
+/// Effective mass of the contact of the pair in `s`: `1/μ = 2 + Σ_rods |a × n|²/I`.
+fn contact_mass(m: &Model, s: &State) -> f64 {
+    let (a, b) = bodies(m, s);
+    let g = geometry(&a, &b, m.box_len);
+    let mut inv = 2.0;
+    for (body, arm) in [(&a, g.arm_a), (&b, g.arm_b)] {
+        if body.rod {
+            let t = cross(arm, g.normal);
+            inv += dot(t, t) / m.rod_inertia;
+        }
+    }
+    1.0 / inv
+}
+
 fn check_kind(n_spheres: usize, name: &str) {
     let rod = Rod::new(3.0).unwrap();
     // Why 1e-3 holds. The law v_n' = −α v_n is exact for an impulsive contact with fixed
@@ -273,4 +306,182 @@ fn rod_sphere_collisions_restitute_alpha() {
 #[test]
 fn rod_rod_collisions_restitute_alpha() {
     check_kind(0, "RR");
+}
+
+/// One thermal collision at temperature `T = 1`: random orientations, impact parameter and
+/// approach direction; velocities `v ~ N(0, 1)` per component, rod angular velocities
+/// `ω ~ N(0, 1/I)` per perpendicular component. Returns the free normal contact velocity
+/// `v_n < 0` just before contact, the state then, and the rods' `|ω|²` sum.
+fn thermal_pair(rng: &mut Xoshiro256PlusPlus, m: &Model, n_spheres: usize) -> (f64, State, f64) {
+    use rand_distr_free::normal;
+    let c = [0.5 * m.box_len; 3];
+    loop {
+        let e = unit(rng);
+        let nr = 2 - n_spheres;
+        let axis: Vec<[f64; 3]> = (0..nr).map(|_| unit(rng)).collect();
+        let s_w = (1.0 / m.rod_inertia).sqrt();
+        let omega: Vec<[f64; 3]> = axis
+            .iter()
+            .map(|&u| perp([normal(rng) * s_w, normal(rng) * s_w, normal(rng) * s_w], u))
+            .collect();
+        let vel: Vec<[f64; 3]> = (0..2)
+            .map(|_| [normal(rng), normal(rng), normal(rng)])
+            .collect();
+        let off = perp(unit(rng), e);
+        let reach =
+            0.5 * (if n_spheres == 2 { 2.0 } else { 1.0 }) + m.rod_half_length + m.rod_radius;
+        let bmag = rng.random_range(0.0..reach);
+        let mk = |t: f64| State {
+            n_spheres,
+            pos: vec![
+                c,
+                [
+                    c[0] + t * e[0] + bmag * off[0],
+                    c[1] + t * e[1] + bmag * off[1],
+                    c[2] + t * e[2] + bmag * off[2],
+                ],
+            ],
+            vel: vel.clone(),
+            axis: axis.clone(),
+            omega: omega.clone(),
+        };
+        let (mut lo, mut hi) = (0.0, 4.0);
+        if vn(m, &mk(lo)).1 <= 0.0 {
+            continue;
+        }
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if vn(m, &mk(mid)).1 > 0.0 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        let s = mk(hi + 1e-9);
+        let (v, d) = vn(m, &s);
+        if d <= 0.0 && v < 0.0 {
+            let w2: f64 = omega.iter().map(|w| dot(*w, *w)).sum();
+            return (v, s, w2);
+        }
+    }
+}
+
+/// Minimal standard normal deviates (Box–Muller) so the test needs no extra crate.
+mod rand_distr_free {
+    use rand::Rng;
+    pub fn normal(rng: &mut impl Rng) -> f64 {
+        let u1: f64 = 1.0 - rng.random::<f64>();
+        let u2: f64 = rng.random::<f64>();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// Flux-weighted restitution of thermal contacts at the production stiffness and step
+/// (`haff dem` defaults: ε = 0.01, 50 steps per RR-tip contact), ξ = 1.25, α = 0.9.
+/// A thermal gas meets contacts at the rate ∝ |v_n|, so the restitution the gas sees is
+/// `ᾱ = Σ w r / Σ w` with `r = −v_n'/v_n` and `w = |v_n|` over approaching thermal
+/// configurations.
+///
+/// Error model, tested by a second method (the same contacts at 20× finer steps):
+/// 1. Integrator: the restitution of the Verlet spring–dashpot (dashpot on half-step
+///    velocities) depends only on the steps per contact `n` and α, with a first-order
+///    error `c/n`. `c` is measured on sphere pairs at `n = 50`; a contact of effective
+///    mass μ lasts `n = 50 √(μ/μ_min)` steps (t_c ∝ √μ with contact-mass damping), so
+///    `e_int ≤ c Σ w/n(μ) / Σ w` (the head-on sphere contact is the worst case measured:
+///    rod contacts come out at about half of it). The paired difference of the production
+///    and the fine runs, `e_int (1 − 1/20)`, must be positive and below that bound, within
+///    3 standard errors.
+/// 2. What remains at fine steps (rotation of the lever arms during a contact) is
+///    bounded by the centripetal drift of the closest-point normal velocity,
+///    `|e_rot| ≤ L Σ |ω|² t_contact / Σ w`, and reported.
+/// The bias `ᾱ − α` at production settings is reported (the issue quotes 3·10⁻³).
+#[test]
+fn rod_restitution_at_production_settings_flux_weighted_over_thermal_contacts() {
+    use haff::dem::scene::Scene;
+    let alpha = 0.9;
+    let base = Scene {
+        n: 1000,
+        beta: 0.5,
+        xi: 1.25,
+        alpha,
+        until_time: Some(1.0),
+        ..Scene::default()
+    };
+    let mut m = base.model().unwrap();
+    m.box_len = 40.0;
+    let mut ms = Scene {
+        beta: 0.0,
+        ..base.clone()
+    }
+    .model()
+    .unwrap();
+    ms.box_len = 40.0;
+    let l = m.rod_half_length;
+    let mu_min = 1.0 / (2.0 + 2.0 * l * l / m.rod_inertia);
+    let mut fine = m;
+    fine.dt /= 20.0;
+    // samples of a kind: (w, r at production Δt, r at Δt/20, μ, |ω|², contact time)
+    let sample = |m: &Model, n_spheres: usize, n: usize, seed: u64| {
+        let mut fine = *m;
+        fine.dt /= 20.0;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut out = Vec::new();
+        while out.len() < n {
+            let (_, s, w2) = thermal_pair(&mut rng, m, n_spheres);
+            let mu = contact_mass(m, &s);
+            let (Some((vb, va, steps)), Some((vbf, vaf, _))) = (
+                collide_counting(m, Pair { state: s.clone() }),
+                collide_counting(&fine, Pair { state: s }),
+            ) else {
+                continue;
+            };
+            out.push([-vb, -va / vb, -vaf / vbf, mu, w2, steps as f64 * m.dt]);
+        }
+        out
+    };
+    // flux-weighted mean of column `k` (weights column 0) and its linearised standard
+    // error (ratio estimator Σ w x / Σ w)
+    let weighted = |xs: &[[f64; 6]], f: &dyn Fn(&[f64; 6]) -> f64| -> (f64, f64) {
+        let n = xs.len() as f64;
+        let sw: f64 = xs.iter().map(|x| x[0]).sum();
+        let mean = xs.iter().map(|x| x[0] * f(x)).sum::<f64>() / sw;
+        let wbar = sw / n;
+        let var = xs
+            .iter()
+            .map(|x| (x[0] * (f(x) - mean) / wbar).powi(2))
+            .sum::<f64>()
+            / (n - 1.0);
+        (mean, (var / n).sqrt())
+    };
+    let ss = sample(&ms, 2, 100, 31);
+    let (a_ss, se_ss) = weighted(&ss, &|x| x[1]);
+    let c = (a_ss - alpha) * 50.0;
+    let se_c = se_ss * 50.0;
+    for (ns, name) in [(1usize, "RS"), (0, "RR")] {
+        let xs = sample(&m, ns, 300, 41 + ns as u64);
+        let (a, se) = weighted(&xs, &|x| x[1]);
+        let (a_f, se_f) = weighted(&xs, &|x| x[2]);
+        let (diff, se_d) = weighted(&xs, &|x| x[1] - x[2]);
+        let (inv_n, _) = weighted(&xs, &|x| 1.0 / (50.0 * (x[3] / mu_min).sqrt()));
+        let e_int = c * inv_n;
+        let predicted = e_int * (1.0 - 1.0 / 20.0);
+        let sw: f64 = xs.iter().map(|x| x[0]).sum();
+        let e_rot = l * xs.iter().map(|x| x[4] * x[5]).sum::<f64>() / sw;
+        eprintln!(
+            "{name}, xi = 1.25, production k = {:.3e} T0/d^2, dt = {:.3e}, {} contacts: flux-weighted alpha = {a:.5} ± {se:.1e} (bias {:.2e}); at dt/20 {a_f:.5} ± {se_f:.1e}; production - fine = {diff:.2e} ± {se_d:.1e}, integrator model {predicted:.2e} (c = {c:.3} ± {se_c:.1e} from SS); rotation bound {e_rot:.2e}",
+            m.stiffness,
+            m.dt,
+            xs.len(),
+            a - alpha
+        );
+        let tol = 3.0 * (se_d * se_d + (se_c * inv_n).powi(2)).sqrt();
+        assert!(
+            diff > 0.0 && diff <= predicted + tol,
+            "{name}: production − fine restitution {diff:e} vs the integrator's bound {predicted:e} (3 SE = {tol:e})"
+        );
+        assert!(
+            (a_f - alpha).abs() <= e_int / 20.0 + e_rot + 3.0 * se_f,
+            "{name}: fine-step restitution {a_f} beyond α + integrator + rotation bound {e_rot:e}"
+        );
+    }
 }
