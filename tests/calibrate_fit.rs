@@ -260,3 +260,24 @@ fn homogeneous_end_is_detected_and_flags_win() {
         (ts.len(), EndSource::WholeRun)
     );
 }
+
+/// A search bracket that excludes the minimum (guess 1/100 of the mean-field D_RS, so the
+/// bracket ends at a tenth of it) puts the Brent minimum on the bracket's edge: the fit
+/// says so (`at_bracket_edge`, a warning); the usual bracket does not.
+#[test]
+fn a_minimum_on_the_bracket_edge_is_flagged() {
+    let runner = MeanFieldRunner::default();
+    let rod = Rod::new(3.0).unwrap();
+    let d_rr = cooling::d_rr(&rod, Method::Quadrature { rel_tol: 1e-12 }).value;
+    let exact = reference::d_rs_closed_form(&rod);
+    let c = curves_for(&runner, 3.0, &[0.5], 1, &AnalysisOptions::default());
+    let ok = fit_d_rs(&c, d_rr, exact).unwrap();
+    assert!(!ok.at_bracket_edge && ok.warning().is_none(), "{ok:?}");
+    let edge = fit_d_rs(&c, d_rr, exact / 100.0).unwrap();
+    assert!(edge.at_bracket_edge, "{edge:?}");
+    assert!(
+        edge.warning()
+            .unwrap()
+            .contains("edge of its search bracket")
+    );
+}

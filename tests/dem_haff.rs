@@ -1,6 +1,7 @@
 //! Pure spheres (β = 0) follow the hard-sphere Haff law of theory notes §5, `src/theory/notes/cooling.md` with the
 //! Carnahan–Starling contact value χ(η) = (1 − η/2)/(1 − η)³ and no fitted parameter;
-//! rescaled and unrescaled runs agree within their statistical error.
+//! rescaled runs (several rescalings) and unrescaled runs of independent seeds, stopped
+//! at the same temperature, agree within their statistical error.
 
 use haff::dem::cpu::CpuSystem;
 use haff::dem::init::initial_state;
@@ -8,11 +9,15 @@ use haff::dem::run::{DriverState, RunSetup, run};
 use haff::dem::scene::Scene;
 use rayon::prelude::*;
 
-const SEEDS: [u64; 6] = [11, 12, 13, 14, 15, 16];
+/// Seeds of the rescaled runs; the unrescaled runs use independent ones (`+ 100`), so
+/// the two sets are independent gases and the comparison's tolerance is theirs.
+const SEEDS: [u64; 8] = [11, 12, 13, 14, 15, 16, 17, 18];
+/// Both sets stop at this temperature: the rescaled runs rescale at T = 1/2 and 1/4.
+const T_STOP: f64 = 0.2;
 
 /// Slope `a = 1/t₀` of `T^{-1/2} − 1 = t/t₀` (Haff: `T/T(0) = (1 + t/t₀)^{-2}`) by least
 /// squares through the origin over all outputs.
-fn haff_slope(rescale: bool, seed: u64, until_t: f64) -> f64 {
+fn haff_slope(rescale: bool, seed: u64, until_t: f64) -> (f64, u64) {
     let sc = Scene {
         n: 1500,
         beta: 0.0,
@@ -41,7 +46,7 @@ fn haff_slope(rescale: bool, seed: u64, until_t: f64) -> f64 {
         sxy += t * (temp.powf(-0.5) - 1.0);
         sxx += t * t;
     }
-    sxy / sxx
+    (sxy / sxx, s.driver.rescales)
 }
 
 fn mean_se(x: &[f64]) -> (f64, f64) {
@@ -60,21 +65,28 @@ fn spheres_follow_haff_law_and_rescaling_changes_nothing() {
     // Γ̃_o of hard spheres (theory notes §5, `src/theory/notes/cooling.md`): 4π d²/(√π 3^{3/2}); 1/t₀ = (1 − α²)/2 n Γ̃ χ.
     let gamma = 4.0 * std::f64::consts::PI / (std::f64::consts::PI.sqrt() * 3f64.powf(1.5));
     let predicted = 0.5 * (1.0 - alpha * alpha) * n * gamma * chi;
-    let resc: Vec<f64> = SEEDS
+    let resc_runs: Vec<(f64, u64)> = SEEDS
         .par_iter()
-        .map(|&s| haff_slope(true, s, 0.3))
+        .map(|&s| haff_slope(true, s, T_STOP))
         .collect();
-    let unre: Vec<f64> = SEEDS
+    let unre_runs: Vec<(f64, u64)> = SEEDS
         .par_iter()
-        .map(|&s| haff_slope(false, s, 0.4))
+        .map(|&s| haff_slope(false, s + 100, T_STOP))
         .collect();
+    assert!(
+        resc_runs.iter().all(|r| r.1 >= 2),
+        "rescalings: {resc_runs:?}"
+    );
+    assert!(unre_runs.iter().all(|r| r.1 == 0));
+    let resc: Vec<f64> = resc_runs.iter().map(|r| r.0).collect();
+    let unre: Vec<f64> = unre_runs.iter().map(|r| r.0).collect();
     let (mr, er) = mean_se(&resc);
     let (mu, eu) = mean_se(&unre);
     eprintln!(
         "Haff: predicted 1/t0 = {predicted:.5e}; rescaled {mr:.5e} ± {er:.1e}; unrescaled {mu:.5e} ± {eu:.1e}"
     );
-    // The seed-to-seed scatter (6 independent gases of 1500 spheres, ~10⁴ collisions each
-    // by T = 0.3) gives the standard error; it must be small enough for a 2 % test to
+    // The seed-to-seed scatter (8 independent gases of 1500 spheres, ~10⁴ collisions each
+    // by T = 0.2) gives the standard error; it must be small enough for a 2 % test to
     // mean something (2 % ≥ 3 standard errors).
     assert!(
         er / mr < 0.02 / 3.0,
@@ -86,7 +98,8 @@ fn spheres_follow_haff_law_and_rescaling_changes_nothing() {
         (mr / predicted - 1.0).abs() < 0.02,
         "1/t0 = {mr:e} vs predicted {predicted:e}"
     );
-    // Rescaled and unrescaled: same physics within 3 combined standard errors.
+    // Rescaled (2 rescalings) and unrescaled, independent seeds, same final temperature:
+    // same physics within 3 combined standard errors of independent runs.
     assert!(
         (mr - mu).abs() < 3.0 * (er * er + eu * eu).sqrt(),
         "rescaled {mr:e} ± {er:e} vs unrescaled {mu:e} ± {eu:e}"

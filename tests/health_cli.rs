@@ -350,3 +350,21 @@ fn extreme_temperatures_enter_only_through_ratios() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["tolerance_met"], false);
 }
+
+/// `haff tables --points` is checked against the memory before anything is allocated.
+#[test]
+fn tables_points_beyond_memory_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.csv");
+    bad_input(
+        &[
+            "tables",
+            "--points",
+            "1000000000000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "--points",
+    );
+    assert!(!out.exists());
+}

@@ -103,6 +103,23 @@ pub struct DrsFit {
     pub residual_rms: f64,
     /// Number of points in the fit.
     pub points: usize,
+    /// The minimum lies on an edge of the search bracket `[0, 10 · d_rs_guess]` (within
+    /// the solver's tolerance): the true minimum may lie outside it and `d_rs` is then
+    /// only a bound. [`DrsFit::warning`] says so.
+    #[serde(default)]
+    pub at_bracket_edge: bool,
+}
+
+impl DrsFit {
+    /// A one-line warning when the minimum sits on the bracket's edge.
+    pub fn warning(&self) -> Option<String> {
+        self.at_bracket_edge.then(|| {
+            format!(
+                "the D_RS fit's minimum ({:.6e} d^2) lies on an edge of its search bracket; the true minimum may lie outside it",
+                self.d_rs
+            )
+        })
+    }
 }
 
 struct Collapse<'a> {
@@ -152,7 +169,8 @@ pub fn fit_d_rs(curves: &[CoolingCurve], d_rr: f64, d_rs_guess: f64) -> Result<D
         return Err(HaffError::FitBadTemperature);
     }
     let problem = Collapse { curves, d_rr };
-    let solver = BrentOpt::new(0.0, 10.0 * d_rs_guess).set_tolerance(1e-10, 1e-12);
+    let (lo, hi) = (0.0, 10.0 * d_rs_guess);
+    let solver = BrentOpt::new(lo, hi).set_tolerance(1e-10, 1e-12);
     let res = Executor::new(Collapse { curves, d_rr }, solver)
         .configure(|s| s.max_iters(500))
         .run()
@@ -164,7 +182,11 @@ pub fn fit_d_rs(curves: &[CoolingCurve], d_rr: f64, d_rs_guess: f64) -> Result<D
         .residuals(d)
         .fold((0.0, 0.0), |(s, j2), (r, j)| (s + r * r, j2 + j * j));
     let dof = (points.max(2) - 1) as f64;
+    // Brent's tolerance: 1e-10 relative + 1e-12 absolute; allow a few times it
+    let edge_tol = 4.0 * (1e-10 * d.abs() + 1e-12) + 1e-9 * (hi - lo);
+    let at_bracket_edge = (d - lo).abs() <= edge_tol || (hi - d).abs() <= edge_tol;
     Ok(DrsFit {
+        at_bracket_edge,
         d_rs: d,
         curvature_error: (ss / dof / jj).sqrt(),
         residual_rms: (ss / points as f64).sqrt(),

@@ -356,6 +356,16 @@ pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
         println!("wrote {}", target.display());
     }
     let _ = std::fs::remove_dir_all(&staging);
+    for f in &cal.fits {
+        if let Some(w) = f.fit.as_ref().and_then(|x| x.warning()) {
+            eprintln!(
+                "haff calibrate: warning: xi = {}, alpha = {}, beta = {}: {w}",
+                f.xi,
+                f.alpha,
+                f.beta.map_or("all".to_string(), |b| b.to_string())
+            );
+        }
+    }
     for f in cal.fits.iter().filter(|f| f.beta.is_none()) {
         match (f.value(), f.error()) {
             (Some(fit), Some(err)) => println!(

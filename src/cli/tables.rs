@@ -31,6 +31,9 @@ pub struct TablesArgs {
 
 /// Run `haff tables`.
 pub fn run(a: TablesArgs) -> anyhow::Result<()> {
+    // Memory before allocating: the grid (8 B per point) and the CSV text (one row of
+    // about a dozen numbers, ≤ 256 B, per point).
+    crate::resources::check_memory("--points", a.points, a.points as f64 * (8.0 + 256.0))?;
     let grid = grid(a.xi_min, a.xi_max, a.points)?;
     let text = d_table(&grid, a.tol)?;
     crate::io::write_atomic(&a.out, text.as_bytes())?;
