@@ -28,6 +28,15 @@
 //!
 //! Every `step(n)` call starts a new epoch and ends with all particles synchronised.
 //!
+//! # Run-time check of the schedule
+//! The two speed bounds above are assumptions; they are checked as the run goes
+//! ([`CpuSystem::schedule_misses`]): a pair found overlapping at a window's start or an
+//! epoch's end that was not touching at its last force evaluation, or a pair touching
+//! when the lists are rebuilt that was not touching at the previous epoch's end, is a
+//! contact the schedule missed. The run driver stops the run at the first one and
+//! run.json reports the count. [`CpuSystem::step_every_particle`] integrates every
+//! particle at every step: the reference the lazy scheme is tested against.
+//!
 //! # Determinism
 //! Each particle gathers its own force from its neighbour list, sorted by particle index,
 //! and each pair is evaluated with the lower index first (so the force on the partner is the
