@@ -7,13 +7,14 @@ use haff::calibrate::homogeneous::{EndSource, HomogeneousOptions, Verdict, homog
 use haff::calibrate::plateau::{Plateau, PlateauOptions, detect};
 use haff::calibrate::runner::{MeanFieldRunner, SceneSpec};
 use haff::calibrate::stats::{mean, std_dev};
+use haff::dem::scene::Scene;
 use haff::dem::state::Damping;
 use haff::geometry::Rod;
 use haff::theory::{Method, cooling, reference};
 use rand::{Rng, SeedableRng};
 
 fn scene(xi: f64, beta: f64, seed: u64) -> SceneSpec {
-    SceneSpec {
+    let scene = Scene {
         n: 4096,
         beta,
         xi,
@@ -21,9 +22,9 @@ fn scene(xi: f64, beta: f64, seed: u64) -> SceneSpec {
         eta: 0.007,
         seed,
         damping: Damping::ContactMass,
-        until_temperature: 0.01,
-        engine: Default::default(),
-    }
+        ..Scene::default()
+    };
+    SceneSpec::new(&scene, 0.01)
 }
 
 fn curves_for(

@@ -608,3 +608,44 @@ fn tables_do_not_depend_on_the_thread_count() {
     };
     assert_eq!(tables(1, "one"), tables(3, "three"));
 }
+
+/// A sweep scene is a `Scene` with only the key fields kept: its JSON (done markers,
+/// provenance lines) holds exactly those fields in the order done markers of earlier
+/// sweeps have, and reads back to the same scene (so earlier runs stay reusable).
+#[test]
+fn scene_spec_json_is_the_sweep_key() {
+    use haff::dem::scene::{EngineChoice, Scene};
+    let scene = Scene {
+        n: 1024,
+        beta: 0.5,
+        xi: 3.0,
+        alpha: 0.9,
+        eta: 0.007,
+        seed: 7,
+        overlap_tol: 0.02, // not part of the key: dropped
+        outputs_per_decade: 50,
+        engine: EngineChoice::Event,
+        ..Scene::default()
+    };
+    let spec = SceneSpec::new(&scene, 0.01);
+    let json = serde_json::to_string(&spec).unwrap();
+    assert_eq!(
+        json,
+        r#"{"n":1024,"beta":0.5,"xi":3.0,"alpha":0.9,"eta":0.007,"seed":7,"damping":"contact-mass","until_temperature":0.01,"engine":"event"}"#
+    );
+    assert_eq!(spec.overlap_tol, Scene::default().overlap_tol);
+    assert_eq!(spec.outputs_per_decade, Scene::default().outputs_per_decade);
+    let back: SceneSpec = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, spec);
+    assert_eq!(
+        back.dir_name(),
+        "xi3_beta0.5_alpha0.9_n1024_eta0.007_event_T0.01_seed7"
+    );
+    // a marker written before the engine key existed reads as the soft engine
+    let old: SceneSpec = serde_json::from_str(
+        r#"{"n":1024,"beta":0.5,"xi":3.0,"alpha":0.9,"eta":0.007,"seed":7,"damping":"contact-mass","until_temperature":0.01}"#,
+    )
+    .unwrap();
+    assert_eq!(old.engine, EngineChoice::Soft);
+    assert!(serde_json::from_str::<SceneSpec>(r#"{"n":1024}"#).is_err());
+}

@@ -133,7 +133,7 @@ pub fn sort_runs(v: &mut [(SceneSpec, Timeseries)]) {
             s.seed as f64,
             s.n as f64,
             s.eta,
-            s.until_temperature,
+            s.until_temperature(),
         ]
     };
     v.sort_by(|a, b| {

@@ -3,6 +3,7 @@
 //! [`Grid::scenes`] has `k mod n = i − 1`.
 
 use super::runner::SceneSpec;
+use crate::dem::scene::Scene;
 use crate::dem::state::Damping;
 use crate::error::HaffError;
 
@@ -70,7 +71,7 @@ impl Grid {
             for &xi in &self.xi {
                 for &beta in &self.beta {
                     for seed in 1..=self.seeds {
-                        v.push(SceneSpec {
+                        let scene = Scene {
                             n: self.n,
                             beta,
                             xi,
@@ -78,9 +79,10 @@ impl Grid {
                             eta: self.eta,
                             seed,
                             damping: self.damping,
-                            until_temperature: self.until_temperature,
                             engine: self.engine,
-                        });
+                            ..Scene::default()
+                        };
+                        v.push(SceneSpec::new(&scene, self.until_temperature));
                     }
                 }
             }

@@ -10,39 +10,61 @@
 use super::error::{CalibrateError, Result, RunnerError};
 use super::fit::{chi_carnahan_starling, gamma_o, number_density};
 use super::timeseries::Timeseries;
-use crate::dem::scene::EngineChoice;
-use crate::dem::state::Damping;
+use crate::dem::scene::{EngineChoice, Scene};
 use crate::geometry::Rod;
 use crate::random::normal;
 use crate::theory::{Method, cooling};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 
-/// One DEM scene of the sweep (reduced units, `crate::units`; `T(0) = 1`).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SceneSpec {
-    /// Number of particles `N`.
-    pub n: u64,
-    /// Rod fraction `β = N_R/N`.
-    pub beta: f64,
-    /// Rod aspect ratio `ξ`.
-    pub xi: f64,
-    /// Normal restitution `α`.
-    pub alpha: f64,
-    /// Packing fraction `η` (number density `n = η/(π/6)` in `d⁻³`).
-    pub eta: f64,
-    /// Seed of the initial state.
-    pub seed: u64,
-    /// Damping model of the contacts (theory notes [§7](crate::theory::notes::simulation)).
-    pub damping: Damping,
-    /// End of the run: `T/T(0)` (dimensionless).
-    pub until_temperature: f64,
-    /// The DEM engine (`haff dem --engine`); soft by default.
-    #[serde(default)]
-    pub engine: EngineChoice,
-}
+/// One DEM scene of the sweep: a [`Scene`] (reduced units, `crate::units`; `T(0) = 1`)
+/// with the fields a sweep varies ([`SceneSpec::KEY`]) set and every other field at its
+/// default. It dereferences to that scene (`spec.xi` is the scene's ξ), so the fields
+/// have one home; its JSON (done markers, provenance lines) holds the key fields only, in
+/// the order of [`SceneSpec::KEY`], and reads back as the scene with the rest defaulted.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(try_from = "Scene")]
+pub struct SceneSpec(Scene);
 
 impl SceneSpec {
+    /// The fields of [`Scene`] that name a scene of the sweep: `n`, `beta`, `xi`, `alpha`,
+    /// `eta`, `seed`, `damping`, `until_temperature` (the end of the run, `T/T(0)`) and
+    /// `engine`.
+    pub const KEY: [&'static str; 9] = [
+        "n",
+        "beta",
+        "xi",
+        "alpha",
+        "eta",
+        "seed",
+        "damping",
+        "until_temperature",
+        "engine",
+    ];
+
+    /// The sweep scene of `scene`, ending at `T/T(0) = until_temperature`: its
+    /// [`Self::KEY`] fields, every other field at its default.
+    pub fn new(scene: &Scene, until_temperature: f64) -> Self {
+        let s = Scene {
+            until_temperature: Some(until_temperature),
+            ..*scene
+        };
+        // keep the key fields only: the scene read back from its key's JSON
+        let key = key_json(&s);
+        SceneSpec(serde_json::from_value(key).unwrap_or(s))
+    }
+
+    /// The scene (every field but the key at its default).
+    pub fn scene(&self) -> &Scene {
+        &self.0
+    }
+
+    /// End of the run: `T/T(0)` (dimensionless).
+    pub fn until_temperature(&self) -> f64 {
+        // `new` and deserialisation both set it
+        self.0.until_temperature.unwrap_or(f64::NAN)
+    }
+
     /// Directory name of the scene's run, unique over every field:
     /// `xi3_beta0.5_alpha0.9_n4096_eta0.007_contact-mass_T0.01_seed1` (soft engine; the
     /// damping model names it) or `…_eta0.007_event_T0.01_seed1` (event engine, which has
@@ -59,9 +81,49 @@ impl SceneSpec {
                 EngineChoice::Soft => self.damping.name(),
                 EngineChoice::Event => "event",
             },
-            self.until_temperature,
+            self.until_temperature(),
             self.seed
         )
+    }
+}
+
+/// The [`SceneSpec::KEY`] fields of `scene`'s JSON, in that order.
+fn key_json(scene: &Scene) -> serde_json::Value {
+    let all = serde_json::to_value(scene).unwrap_or_default();
+    serde_json::Value::Object(
+        SceneSpec::KEY
+            .iter()
+            .map(|k| (k.to_string(), all.get(k).cloned().unwrap_or_default()))
+            .collect(),
+    )
+}
+
+impl std::ops::Deref for SceneSpec {
+    type Target = Scene;
+    fn deref(&self) -> &Scene {
+        &self.0
+    }
+}
+
+impl serde::Serialize for SceneSpec {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let key = key_json(&self.0);
+        let mut m = ser.serialize_map(Some(Self::KEY.len()))?;
+        for k in Self::KEY {
+            m.serialize_entry(k, &key[k])?;
+        }
+        m.end()
+    }
+}
+
+impl TryFrom<Scene> for SceneSpec {
+    type Error = String;
+    fn try_from(scene: Scene) -> std::result::Result<Self, String> {
+        match scene.until_temperature {
+            Some(t) => Ok(SceneSpec::new(&scene, t)),
+            None => Err("a sweep scene needs until_temperature".into()),
+        }
     }
 }
 
@@ -125,7 +187,7 @@ impl ProcessRunner {
             "--seed".into(),
             scene.seed.to_string(),
             "--until-temperature".into(),
-            scene.until_temperature.to_string(),
+            scene.until_temperature().to_string(),
         ];
         match scene.engine {
             EngineChoice::Soft => {
@@ -310,7 +372,7 @@ impl MeanFieldRunner {
             1.0
         };
         let rate = 0.5 * (1.0 - scene.alpha * scene.alpha) * number_density(scene.eta) * c * g; // dτ/dt
-        let y_end = scene.until_temperature.powf(-0.5); // (T/T0)^{-1/2} at the end
+        let y_end = scene.until_temperature().powf(-0.5); // (T/T0)^{-1/2} at the end
         // physical y(τ): 1 + τ up to cluster_tau, slope halved afterwards
         let y_of = |tau: f64| match self.cluster_tau {
             Some(tc) if tau > tc => 1.0 + tc + 0.5 * (tau - tc),
@@ -370,7 +432,7 @@ fn stream_seed(s: &SceneSpec) -> u64 {
         s.alpha.to_bits(),
         s.eta.to_bits(),
         s.n,
-        s.until_temperature.to_bits(),
+        s.until_temperature().to_bits(),
         s.damping as u64,
     ] {
         h = (h ^ x).wrapping_mul(0xBF58_476D_1CE4_E5B9);

@@ -68,7 +68,7 @@ pub struct CalibrateArgs {
     pub damping: Damping,
     /// DEM engine of the runs: soft (default) or event (`haff dem --engine`).
     #[arg(long, value_enum)]
-    pub engine: Option<crate::cli::dem::EngineArg>,
+    pub engine: Option<crate::dem::scene::EngineChoice>,
     /// Simulator.
     #[arg(long, value_enum, default_value_t = RunnerChoice::Dem)]
     pub runner: RunnerChoice,
@@ -141,10 +141,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
     }
     g.damping = a.damping;
     if let Some(e) = a.engine {
-        g.engine = match e {
-            crate::cli::dem::EngineArg::Soft => crate::dem::scene::EngineChoice::Soft,
-            crate::cli::dem::EngineArg::Event => crate::dem::scene::EngineChoice::Event,
-        };
+        g.engine = e;
     }
     grid::check_grid(&g)?;
     let g = g.normalized();
@@ -161,17 +158,7 @@ pub fn grid(a: &CalibrateArgs) -> Result<Grid, HaffError> {
 /// message and leaves no scene directory behind.
 pub fn check_dem_scenes(scenes: &[crate::calibrate::runner::SceneSpec]) -> Result<(), HaffError> {
     for s in scenes {
-        let sc = crate::dem::scene::Scene {
-            n: s.n,
-            beta: s.beta,
-            xi: s.xi,
-            alpha: s.alpha,
-            eta: s.eta,
-            seed: s.seed,
-            damping: s.damping,
-            until_temperature: Some(s.until_temperature),
-            ..crate::dem::scene::Scene::default()
-        };
+        let sc = s.scene();
         sc.validate()?;
         crate::resources::check_memory("--n", s.n, sc.memory_estimate_bytes())?;
     }

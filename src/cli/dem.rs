@@ -86,7 +86,7 @@ pub struct DemArgs {
     pub damping: Option<Damping>,
     /// Engine: soft (time-stepped spring-dashpot, default) or event (exact hard particles).
     #[arg(long, value_enum)]
-    pub engine: Option<EngineArg>,
+    pub engine: Option<EngineChoice>,
     /// Turn velocity rescaling off.
     #[arg(long)]
     pub no_rescale: bool,
@@ -102,15 +102,6 @@ pub struct DemArgs {
     /// Output directory.
     #[arg(long, default_value = "runs/dem")]
     pub out: PathBuf,
-}
-
-/// `--engine` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum EngineArg {
-    /// Soft spheres and rods, spring-dashpot contacts, velocity Verlet (the paper's model).
-    Soft,
-    /// Event-driven hard spheres and rods: instantaneous collisions with restitution alpha.
-    Event,
 }
 
 /// Cooling coefficient at equipartition `Γ̃_o(ξ, β)` (units `d²`, theory notes [§5](crate::theory::notes::cooling), Eq. 15) for
@@ -222,10 +213,7 @@ pub fn build_scene(a: &DemArgs, base: Option<Scene>) -> anyhow::Result<Scene> {
         s.rescale = false;
     }
     if let Some(e) = a.engine {
-        s.engine = match e {
-            EngineArg::Soft => EngineChoice::Soft,
-            EngineArg::Event => EngineChoice::Event,
-        };
+        s.engine = e;
     }
     if s.engine == EngineChoice::Event {
         // flags that only the soft engine has

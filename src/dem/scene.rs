@@ -28,13 +28,20 @@ pub enum BackendChoice {
 }
 
 /// Which engine moves the particles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// (the values of `--engine` and of the scene key `engine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum EngineChoice {
     /// The soft spring–dashpot DEM with time steps (the paper's model). Default.
     #[default]
+    #[value(
+        help = "Soft spheres and rods, spring-dashpot contacts, velocity Verlet (the paper's model)"
+    )]
     Soft,
     /// The event-driven engine: exact hard particles, instantaneous collisions.
+    #[value(
+        help = "Event-driven hard spheres and rods: instantaneous collisions with restitution alpha"
+    )]
     Event,
 }
 
@@ -50,7 +57,7 @@ impl EngineChoice {
 
 /// A DEM scene. Every field has a default; a TOML scene file may set any subset, and
 /// unknown keys are rejected. Units: `m = 1`, `d = 1`, `T(0) = 1`, time in `d √(m/T(0))`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scene {
     /// Number of particles `N`.
