@@ -124,12 +124,57 @@ pub enum CalibrateError {
         /// The run's status.
         status: String,
     },
+    /// A table holds nothing to draw.
+    #[error("{table} table has no {what}")]
+    EmptyTable {
+        /// `plateaus` or `speed_vs_error`.
+        table: &'static str,
+        /// What it lacks (`rows`, `measured rows`).
+        what: &'static str,
+    },
+    /// A `haff evolve` curve lacks the header line that names its scene.
+    #[error("{}: no '{what}' header", path.display())]
+    MissingHeader {
+        /// The curve's file.
+        path: PathBuf,
+        /// The header it lacks (`# xi = …`, `beta = …`).
+        what: &'static str,
+    },
+    /// No finished run has the (ξ, α) of a fit (Fig. 6).
+    #[error("no run matches the fits of d_rs_fit.csv")]
+    NoRunForFits,
+    /// The main table set of the README's results block does not read.
+    #[error("the main calibration tables: {0}")]
+    MainTables(Box<CalibrateError>),
+    /// A document lacks a results marker ([`super::report::BEGIN`], [`super::report::END`]).
+    #[error("no results:{marker} marker {place}")]
+    ResultsMarker {
+        /// `begin` or `end`.
+        marker: &'static str,
+        /// Where it was looked for.
+        place: &'static str,
+    },
+    /// Writing a text block (never fails on a `String`).
+    #[error(transparent)]
+    Fmt(#[from] std::fmt::Error),
     /// No run matches the fits (Fig. 6).
     #[error("no run matches the fits of d_rs_fit.csv (seed {seed})")]
     NoMatchingRun {
         /// The seed drawn.
         seed: u64,
     },
+}
+
+impl CalibrateError {
+    /// The physics or table error at the root of this one, if any (what the CLI's exit
+    /// status is decided by).
+    pub fn haff(&self) -> Option<&HaffError> {
+        match self {
+            CalibrateError::Haff(h) => Some(h),
+            CalibrateError::MainTables(e) => e.haff(),
+            _ => None,
+        }
+    }
 }
 
 /// Result alias of the calibration.

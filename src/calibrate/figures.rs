@@ -9,6 +9,7 @@
 //! ±1 standard deviation of the seeds, time in Haff's τ.
 
 use super::calibration::{Calibration, Predictions};
+use super::error::{CalibrateError, Result};
 use super::fit::{gamma_o, number_density};
 use super::runner::SceneSpec;
 use super::sweep::{DONE_MARKER, LoadedRun};
@@ -18,7 +19,6 @@ use crate::geometry::Rod;
 use crate::plot::{self, Figure, Key, Legend, LegendPlace, Paint, Panel, Series, Share, Style};
 use crate::table::Table;
 use crate::theory::{Method, brackets, cooling, reference};
-use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// A fitted `D_RS` for (ξ, α) over all β, as read from `d_rs_fit.csv`.
@@ -41,10 +41,13 @@ pub struct FitPoint {
 }
 
 /// The pooled rows (the fit over every β) of a `d_rs_fit.csv` table.
-pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
+pub fn fit_points(t: &Table) -> Result<Vec<FitPoint>> {
     let col = |name: &str| {
         t.numbers(name)
-            .with_context(|| format!("d_rs_fit table has no column '{name}'"))
+            .ok_or_else(|| CalibrateError::MissingColumn {
+                table: "d_rs_fit",
+                column: name.into(),
+            })
     };
     let (xi, alpha, d, e, ex, rr, chi) = (
         col("xi")?,
@@ -55,9 +58,10 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
         col("d_rr")?,
         col("chi")?,
     );
-    let b = t
-        .column("beta")
-        .context("d_rs_fit table has no column 'beta'")?;
+    let b = t.column("beta").ok_or(CalibrateError::MissingColumn {
+        table: "d_rs_fit",
+        column: "beta".into(),
+    })?;
     let pooled = t.column("pooled");
     let mut v = Vec::new();
     for i in 0..t.rows.len() {
@@ -67,8 +71,8 @@ pub fn fit_points(t: &Table) -> anyhow::Result<Vec<FitPoint>> {
             None => t.rows[i][b] == "all",
         };
         if is_pooled {
-            let need = |x: Option<f64>, what: &str| {
-                x.with_context(|| format!("d_rs_fit row {}: no {what}", i + 1))
+            let need = |x: Option<f64>, what: &'static str| {
+                x.ok_or(CalibrateError::IncompleteFitRow { row: i + 1, what })
             };
             v.push(FitPoint {
                 xi: need(xi[i], "xi")?,
@@ -99,9 +103,13 @@ pub fn scan_runs(
     runs: &Path,
     n: Option<u64>,
     damping: Option<crate::dem::state::Damping>,
-) -> anyhow::Result<Vec<(SceneSpec, Timeseries)>> {
+) -> Result<Vec<(SceneSpec, Timeseries)>> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(runs)
-        .with_context(|| format!("reading {}", runs.display()))?
+        .map_err(|error| CalibrateError::Dir {
+            action: "reading",
+            path: runs.to_path_buf(),
+            error,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join(DONE_MARKER).is_file())
         .collect();
@@ -111,7 +119,10 @@ pub fn scan_runs(
         let spec: SceneSpec = serde_json::from_str::<super::sweep::DoneMarker>(
             &std::fs::read_to_string(d.join(DONE_MARKER))?,
         )
-        .with_context(|| format!("{}: bad {DONE_MARKER}", d.display()))?
+        .map_err(|error| CalibrateError::BadMarker {
+            dir: d.clone(),
+            error,
+        })?
         .scene;
         if n.is_some_and(|n| n != spec.n) || damping.is_some_and(|x| x != spec.damping) {
             continue;
@@ -267,12 +278,14 @@ pub fn collapse(
     path: &Path,
     runs: &[(SceneSpec, Timeseries)],
     fits: &[FitPoint],
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>> {
     let all: Vec<&(SceneSpec, Timeseries)> = runs
         .iter()
         .filter(|r| fits.iter().any(|f| f.xi == r.0.xi && f.alpha == r.0.alpha))
         .collect();
-    anyhow::ensure!(!all.is_empty(), "no run matches the fits of d_rs_fit.csv");
+    if all.is_empty() {
+        return Err(CalibrateError::NoRunForFits);
+    }
     let alphas = distinct(&all, |s| s.alpha);
     let mut out = Vec::new();
     for &alpha in &alphas {
@@ -408,7 +421,7 @@ pub struct TheoryCurve {
 impl TheoryCurve {
     /// Read a `haff evolve` CSV, taking ξ, β, α from its `# xi = …, beta = …, alpha = …`
     /// header line.
-    pub fn read(path: &Path) -> anyhow::Result<TheoryCurve> {
+    pub fn read(path: &Path) -> Result<TheoryCurve> {
         let t = Table::read(path)?;
         let get = |key: &str| -> Option<f64> {
             t.comments.iter().find_map(|c| {
@@ -421,8 +434,14 @@ impl TheoryCurve {
             })
         };
         let (xi, beta) = (
-            get("xi").with_context(|| format!("{}: no '# xi = …' header", path.display()))?,
-            get("beta").with_context(|| format!("{}: no 'beta = …' header", path.display()))?,
+            get("xi").ok_or_else(|| CalibrateError::MissingHeader {
+                path: path.to_path_buf(),
+                what: "# xi = …",
+            })?,
+            get("beta").ok_or_else(|| CalibrateError::MissingHeader {
+                path: path.to_path_buf(),
+                what: "beta = …",
+            })?,
         );
         Ok(TheoryCurve {
             xi,
@@ -442,7 +461,7 @@ pub fn ratio_figures(
     runs: &[(SceneSpec, Timeseries)],
     predictions: Option<&Predictions>,
     theory: &[TheoryCurve],
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>> {
     let every: Vec<&(SceneSpec, Timeseries)> = runs.iter().collect();
     let alphas = distinct(&every, |s| s.alpha);
     let mut out = Vec::new();
@@ -599,7 +618,7 @@ pub fn fit_set_label(t: &Table) -> String {
 /// range, and the fitted `D_RS` with error bars, one series per α and fit set (engine),
 /// all over `⟨1⟩_SS = 4π d²`; the series are shifted by a few hundredths in ξ so their
 /// error bars do not hide each other.
-pub fn d_coefficients(path: &Path, sets: &[FitSet]) -> anyhow::Result<usize> {
+pub fn d_coefficients(path: &Path, sets: &[FitSet]) -> Result<usize> {
     let a_ss = brackets::ss();
     let xmax = sets
         .iter()
@@ -702,10 +721,13 @@ struct PlateauPoint {
     v: [Option<(f64, f64)>; 4],
 }
 
-fn plateau_points(t: &Table) -> anyhow::Result<Vec<PlateauPoint>> {
+fn plateau_points(t: &Table) -> Result<Vec<PlateauPoint>> {
     let col = |name: &str| {
         t.numbers(name)
-            .with_context(|| format!("plateaus table has no column '{name}'"))
+            .ok_or_else(|| CalibrateError::MissingColumn {
+                table: "plateaus",
+                column: name.into(),
+            })
     };
     let (xi, beta, alpha) = (col("xi")?, col("beta")?, col("alpha")?);
     let mut vals = Vec::new();
@@ -739,9 +761,14 @@ pub fn plateau_summary(
     path: &Path,
     plateaus: &Table,
     predictions: Option<&Predictions>,
-) -> anyhow::Result<usize> {
+) -> Result<usize> {
     let pts = plateau_points(plateaus)?;
-    anyhow::ensure!(!pts.is_empty(), "plateaus table has no rows");
+    if pts.is_empty() {
+        return Err(CalibrateError::EmptyTable {
+            table: "plateaus",
+            what: "rows",
+        });
+    }
     let sorted = |f: fn(&PlateauPoint) -> f64| {
         let mut v: Vec<f64> = pts.iter().map(f).collect();
         v.sort_by(f64::total_cmp);
@@ -888,19 +915,19 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
 /// evaluator, every measurement as a marker and the Pareto front (sorted by achieved
 /// error) as a line, log–log, the legend inside the first panel. Returns the number of
 /// (target, evaluator) series.
-pub fn speed_error(path: &Path, t: &Table) -> anyhow::Result<usize> {
+pub fn speed_error(path: &Path, t: &Table) -> Result<usize> {
+    let missing = |column: &str| CalibrateError::MissingColumn {
+        table: "speed_vs_error",
+        column: column.into(),
+    };
     let (tg, ev) = (
-        t.column("target")
-            .context("speed_vs_error table has no column 'target'")?,
-        t.column("evaluator")
-            .context("speed_vs_error table has no column 'evaluator'")?,
+        t.column("target").ok_or_else(|| missing("target"))?,
+        t.column("evaluator").ok_or_else(|| missing("evaluator"))?,
     );
     let err = t
         .numbers("achieved_rel_error")
-        .context("speed_vs_error table has no column 'achieved_rel_error'")?;
-    let sec = t
-        .numbers("seconds")
-        .context("speed_vs_error table has no column 'seconds'")?;
+        .ok_or_else(|| missing("achieved_rel_error"))?;
+    let sec = t.numbers("seconds").ok_or_else(|| missing("seconds"))?;
     let mut targets: Vec<String> = Vec::new();
     let mut evaluators: Vec<String> = Vec::new();
     let mut data: Vec<(usize, usize, (f64, f64))> = Vec::new();
@@ -917,10 +944,12 @@ pub fn speed_error(path: &Path, t: &Table) -> anyhow::Result<usize> {
         let (a, b) = (pos(&mut targets, &row[tg]), pos(&mut evaluators, &row[ev]));
         data.push((a, b, p));
     }
-    anyhow::ensure!(
-        !data.is_empty(),
-        "speed_vs_error table has no measured rows"
-    );
+    if data.is_empty() {
+        return Err(CalibrateError::EmptyTable {
+            table: "speed_vs_error",
+            what: "measured rows",
+        });
+    }
     let mut panels = Vec::new();
     let mut count = 0;
     for (a, target) in targets.iter().enumerate() {
@@ -978,7 +1007,7 @@ pub fn write_all(
     dir: &Path,
     predictions: Option<&Predictions>,
     theory: &[TheoryCurve],
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>> {
     let fit_t = Table::parse(&fit_table(cal).to_csv())?;
     let fits = fit_points(&fit_t)?;
     let mut runs: Vec<(SceneSpec, Timeseries)> = loaded

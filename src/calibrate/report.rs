@@ -8,9 +8,9 @@
 //! prediction, its distance in σ; the seed counts, engine and N come from the tables'
 //! headers.
 
+use super::error::{CalibrateError, Result};
 use super::figures::header_value;
 use crate::table::{Table, base_name, cell, error, measured};
-use anyhow::Context;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -42,7 +42,7 @@ pub struct TableSet {
 
 impl TableSet {
     /// Read `dir/plateaus.csv` and `dir/d_rs_fit.csv`.
-    pub fn read(dir: &Path) -> anyhow::Result<TableSet> {
+    pub fn read(dir: &Path) -> Result<TableSet> {
         Ok(TableSet {
             dir: dir.display().to_string(),
             plateaus: Table::read(&dir.join("plateaus.csv"))?,
@@ -51,7 +51,7 @@ impl TableSet {
     }
 
     /// The set in `dir` if both tables are there.
-    pub fn read_if_present(dir: &Path) -> anyhow::Result<Option<TableSet>> {
+    pub fn read_if_present(dir: &Path) -> Result<Option<TableSet>> {
         if dir.join("plateaus.csv").is_file() && dir.join("d_rs_fit.csv").is_file() {
             TableSet::read(dir).map(Some)
         } else {
@@ -167,13 +167,13 @@ fn pct(x: f64) -> String {
 /// tables under `tables`: the main sweep in `tables/`, the finite-size check in
 /// `tables/finite-size/`, the soft engine in `tables/soft/` and `tables/reduced-mass/`,
 /// the other sets of [`OTHER_SETS`], the comparison in `tables/engine_comparison.csv`.
-pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
-    let main = TableSet::read(tables).context("the main calibration tables")?;
+pub fn results_markdown(tables: &Path) -> Result<String> {
+    let main = TableSet::read(tables).map_err(|e| CalibrateError::MainTables(Box::new(e)))?;
     let fsize = TableSet::read_if_present(&tables.join("finite-size"))?;
     let softs: Vec<TableSet> = OTHER_SETS
         .iter()
         .filter_map(|d| TableSet::read_if_present(&tables.join(d)).transpose())
-        .collect::<anyhow::Result<_>>()?;
+        .collect::<Result<_>>()?;
     let mut s = String::new();
     writeln!(s, "{BEGIN}")?;
     let p = &main.plateaus;
@@ -432,14 +432,18 @@ pub fn results_markdown(tables: &Path) -> anyhow::Result<String> {
 
 /// Replace the block between [`BEGIN`] and [`END`] of `doc` by `block` (which holds the
 /// markers); errors when `doc` has no such block.
-pub fn splice(doc: &str, block: &str) -> anyhow::Result<String> {
-    let b = doc
-        .find(BEGIN)
-        .context("no results:begin marker in the document")?;
+pub fn splice(doc: &str, block: &str) -> Result<String> {
+    let b = doc.find(BEGIN).ok_or(CalibrateError::ResultsMarker {
+        marker: "begin",
+        place: "in the document",
+    })?;
     let e = doc[b..]
         .find(END)
         .map(|e| b + e + END.len())
-        .context("no results:end marker after results:begin")?;
+        .ok_or(CalibrateError::ResultsMarker {
+            marker: "end",
+            place: "after results:begin",
+        })?;
     let block = block.strip_suffix('\n').unwrap_or(block);
     Ok(format!("{}{}{}", &doc[..b], block, &doc[e..]))
 }

@@ -221,12 +221,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 /// Exit status for an error: 2 for bad input (a value out of its range), 1 otherwise.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     use crate::calibrate::CalibrateError;
-    let haff =
-        e.downcast_ref::<crate::HaffError>()
-            .or_else(|| match e.downcast_ref::<CalibrateError>() {
-                Some(CalibrateError::Haff(h)) => Some(h),
-                _ => None,
-            });
+    let haff = e.downcast_ref::<crate::HaffError>().or_else(|| {
+        e.downcast_ref::<CalibrateError>()
+            .and_then(CalibrateError::haff)
+    });
     match haff {
         Some(crate::HaffError::OutOfRange { .. }) | Some(crate::HaffError::Input { .. }) => 2,
         _ => 1,

@@ -111,7 +111,7 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
                 .theory
                 .iter()
                 .map(|p| figures::TheoryCurve::read(p))
-                .collect::<anyhow::Result<Vec<_>>>()?;
+                .collect::<Result<Vec<_>, _>>()?;
             let files = figures::ratio_figures(&out, &runs, pred.as_ref(), &theory)?;
             anyhow::ensure!(
                 !files.is_empty(),
@@ -156,7 +156,7 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
                 .against
                 .iter()
                 .map(|d| report::TableSet::read(d))
-                .collect::<anyhow::Result<Vec<_>>>()?;
+                .collect::<Result<Vec<_>, _>>()?;
             let out = a
                 .out
                 .unwrap_or_else(|| a.tables.join("engine_comparison.csv"));
