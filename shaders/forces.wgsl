@@ -1,4 +1,4 @@
-// Contact forces and torques (model contract of src/dem/mod.rs; THEORY.md §3, §7).
+// Contact forces and torques (model contract of src/dem/mod.rs; theory notes §3, §7: src/theory/notes/collisions.md, simulation.md).
 // One thread per particle gathers over the 27 neighbour cells (or the single cell when
 // M = 1). Each pair is evaluated by both partners with the same function on the same
 // arguments in the same order (lower index first), so the two partners get bitwise

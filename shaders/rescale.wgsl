@@ -1,4 +1,4 @@
-// Velocity rescaling of the homogeneous cooling state (THEORY.md §7): v <- c v and, for
+// Velocity rescaling of the homogeneous cooling state (theory notes §7, src/theory/notes/simulation.md): v <- c v and, for
 // rods, omega <- c omega, with c = params.scale. Twin: `twin::rescale`.
 @compute @workgroup_size(WG)
 fn rescale(@builtin(global_invocation_id) gid: vec3<u32>) {

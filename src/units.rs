@@ -34,7 +34,7 @@ pub const UNITS_STATEMENT: &str = "reduced units: particle mass m = 1, length d 
 
 /// The temperature convention for `--help` texts: haff's `T` is `3 k_B T`.
 pub const TEMPERATURE_CONVENTION: &str = "Temperatures are twice the kinetic energy per particle \
-     (THEORY.md §2): T_S, T_R = m⟨u²⟩ = 3 k_B T (three times what LAMMPS `compute temp` reports), \
+     (theory notes §2, src/theory/notes/conventions.md): T_S, T_R = m⟨u²⟩ = 3 k_B T (three times what LAMMPS `compute temp` reports), \
      θ = I⟨ω²⟩ = 2 k_B T_rot (two rotations), mixture T = (1−β)T_S + β(T_R + θ). \
      Speeds therefore scale as √(T/m) = √3 × √(k_B T/m).";
 

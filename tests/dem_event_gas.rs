@@ -183,7 +183,7 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
 }
 
 /// Hard spheres: `T(t) = T(0)/(1 + t/t₀)²` with `1/t₀ = (1−α²)/2 · n Γ̃ χ(η) (1 + 3a₂/16)`
-/// (THEORY.md §5; Γ̃ = 4π/(√π 3^{3/2}) d², Carnahan–Starling χ, and the Sonine
+/// (theory notes §5, src/theory/notes/cooling.md; Γ̃ = 4π/(√π 3^{3/2}) d², Carnahan–Starling χ, and the Sonine
 /// coefficient `a₂ = 16(1−α)(1−2α²)/(81 − 17α + 30α²(1−α))` of van Noije & Ernst,
 /// Granular Matter 1, 57 (1998)); and Enskog's collision frequency per particle
 /// `ω = 4 χ n d² √(π k_B T/m)` with `k_B T = T/3` (haff's T is twice the kinetic energy

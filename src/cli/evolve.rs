@@ -141,7 +141,7 @@ pub fn run(a: EvolveArgs) -> anyhow::Result<()> {
     let mut table = Table::new(COLUMNS);
     table
         .comment(format!(
-            "{} evolve — mean-field evolution of the partial temperatures (THEORY.md §8)",
+            "{} evolve — mean-field evolution of the partial temperatures (theory notes §8, src/theory/notes/partial_rates.md)",
             crate::provenance::program()
         ))
         .comment(format!(

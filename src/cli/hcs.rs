@@ -182,7 +182,7 @@ fn rates(
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "haff hcs --rates-at: ξ = {xi}, β = {beta}, α = {alpha}, T_S = {}, T_R = {}, θ = {} (THEORY.md §8)",
+        "haff hcs --rates-at: ξ = {xi}, β = {beta}, α = {alpha}, T_S = {}, T_R = {}, θ = {} (theory notes §8, src/theory/notes/partial_rates.md)",
         t.t_s, t.t_r, t.theta
     );
     let w = |e: crate::theory::Estimate| with_error(e.value, e.error);
@@ -263,7 +263,7 @@ fn text(st: &CoolingState, opts: HcsOptions, seconds: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "haff hcs: ξ = {}, β = {}, α = {} — predicted homogeneous cooling state (THEORY.md §8)",
+        "haff hcs: ξ = {}, β = {}, α = {} — predicted homogeneous cooling state (theory notes §8, src/theory/notes/partial_rates.md)",
         st.xi, st.beta, st.alpha
     );
     match (st.t_r_over_t_s, st.t_r_over_t_s_err) {
@@ -362,7 +362,7 @@ pub fn table(opts: HcsOptions) -> crate::Result<String> {
         "residual",
     ]);
     t.comment(format!(
-        "{} — predicted homogeneous cooling state of sphere-rod mixtures (THEORY.md §8), mean-field Maxwellian ansatz",
+        "{} — predicted homogeneous cooling state of sphere-rod mixtures (theory notes §8, src/theory/notes/partial_rates.md), mean-field Maxwellian ansatz",
         crate::provenance::program()
     ))
     .comment(format!(

@@ -76,7 +76,7 @@ pub fn d_table(grid: &[f64], tol: f64) -> crate::Result<String> {
     let _ = writeln!(s, "# units: {UNITS_STATEMENT}");
     let _ = writeln!(
         s,
-        "# method: D_RR nested double-exponential quadrature over the Steiner pieces (rel. tol {tol:e}); D_RS closed form (THEORY.md §5); errors are quadrature error estimates"
+        "# method: D_RR nested double-exponential quadrature over the Steiner pieces (rel. tol {tol:e}); D_RS closed form (N3) of the theory notes §5 (src/theory/notes/cooling.md); errors are quadrature error estimates"
     );
     let _ = writeln!(
         s,
