@@ -136,39 +136,31 @@ fn d_rs_from_the_committed_table() {
     let t = haff::table::Table::read(std::path::Path::new(table)).unwrap();
     let fits = haff::calibrate::figures::fit_points(&t).unwrap();
     let at = |xi: f64| fits.iter().find(|f| f.xi == xi && f.alpha == 0.9).unwrap();
+    // `haff gamma` at ξ, β = 0.5, α = 0.9 with D_RS from the table
+    let args = |xi: &'static str| {
+        [
+            "gamma",
+            "--xi",
+            xi,
+            "--beta",
+            "0.5",
+            "--alpha",
+            "0.9",
+            "--d-rs",
+            "table",
+            "--d-rs-table",
+            table,
+        ]
+    };
     // at a fitted ξ the table's value itself
-    let j = json(&[
-        "gamma",
-        "--xi",
-        "1.5",
-        "--beta",
-        "0.5",
-        "--alpha",
-        "0.9",
-        "--d-rs",
-        "table",
-        "--d-rs-table",
-        table,
-    ]);
+    let j = json(&args("1.5"));
     assert!(
         (j["d_rs_chosen"].as_f64().unwrap() - at(1.5).d_rs.unwrap()).abs()
             <= 0.5e-3 * at(1.5).d_rs.unwrap() + 1e-9
     );
     // between fits (the committed table fits ξ ∈ {1.25, 1.5, 3}; 2.25 is midway between
     // 1.5 and 3): between the neighbours' ratios to the mean field
-    let j = json(&[
-        "gamma",
-        "--xi",
-        "2.25",
-        "--beta",
-        "0.5",
-        "--alpha",
-        "0.9",
-        "--d-rs",
-        "table",
-        "--d-rs-table",
-        table,
-    ]);
+    let j = json(&args("2.25"));
     let r = j["d_rs_chosen"].as_f64().unwrap() / j["d_rs"].as_f64().unwrap();
     let (a, b) = (at(1.5), at(3.0));
     let (ra, rb) = (
@@ -178,19 +170,7 @@ fn d_rs_from_the_committed_table() {
     assert!((r - 0.5 * (ra + rb)).abs() < 1e-12, "{r} vs {ra}, {rb}");
     // outside the table: exit 2 naming --xi
     let o = Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args([
-            "gamma",
-            "--xi",
-            "8",
-            "--beta",
-            "0.5",
-            "--alpha",
-            "0.9",
-            "--d-rs",
-            "table",
-            "--d-rs-table",
-            table,
-        ])
+        .args(args("8"))
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));

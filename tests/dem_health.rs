@@ -28,6 +28,50 @@ fn gpu(m: &Model, st: &State) -> GpuSystem {
         .unwrap_or_else(|e| panic!("GPU backend unavailable (these tests require it): {e}"))
 }
 
+/// `backend` (`cpu` or `gpu`) on `m` from `st`.
+fn system(backend: &str, m: &Model, st: &State, skin: f64) -> Box<dyn Backend> {
+    match backend {
+        "cpu" => Box::new(CpuSystem::new(m, st, skin).unwrap()),
+        _ => Box::new(gpu(m, st)),
+    }
+}
+
+/// A run of [`scene`] that must fail, and what is left of it.
+struct Failed {
+    dir: tempfile::TempDir,
+    error: String,
+    sys: Box<dyn Backend>,
+    scene: Scene,
+    model: Model,
+}
+
+/// Run [`scene`] on `backend` from its initial state changed by `perturb`, writing into a
+/// temporary directory; the run must fail.
+fn failing_run(backend: &str, perturb: impl FnOnce(&mut State)) -> Failed {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene();
+    let m = sc.model().unwrap();
+    let mut st = initial_state(&sc, &m).unwrap();
+    perturb(&mut st);
+    let mut sys = system(backend, &m, &st, sc.skin);
+    let setup = RunSetup {
+        scene: &sc,
+        model: &m,
+        out: Some(dir.path()),
+        notes: vec![],
+    };
+    let error = run(sys.as_mut(), &setup, DriverState::fresh(), &mut |_| true)
+        .unwrap_err()
+        .to_string();
+    Failed {
+        dir,
+        error,
+        sys,
+        scene: sc,
+        model: m,
+    }
+}
+
 fn run_json(dir: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
 }
@@ -37,24 +81,13 @@ fn run_json(dir: &std::path::Path) -> serde_json::Value {
 /// ≤ 5000 steps, so only a running peak (CPU: every force evaluation; GPU: the `forces`
 /// kernel's per-particle maximum reduced by `sums`) sees it.
 fn too_fast_a_collision_stops(backend: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    let sc = scene();
-    let m = sc.model().unwrap();
-    let mut st = initial_state(&sc, &m).unwrap();
-    st.vel[0] = [60.0, 0.0, 0.0];
-    let mut sys: Box<dyn Backend> = match backend {
-        "cpu" => Box::new(CpuSystem::new(&m, &st, sc.skin).unwrap()),
-        _ => Box::new(gpu(&m, &st)),
-    };
-    let setup = RunSetup {
-        scene: &sc,
-        model: &m,
-        out: Some(dir.path()),
-        notes: vec![],
-    };
-    let e = run(sys.as_mut(), &setup, DriverState::fresh(), &mut |_| true)
-        .unwrap_err()
-        .to_string();
+    let Failed {
+        dir,
+        error: e,
+        mut sys,
+        scene: sc,
+        model: m,
+    } = failing_run(backend, |st| st.vel[0] = [60.0, 0.0, 0.0]);
     assert!(
         e.contains("overlap") && e.contains("--overlap-tol") && !e.contains('\n'),
         "{backend}: {e}"
@@ -96,24 +129,7 @@ fn too_fast_a_collision_stops_the_run_and_keeps_the_files_gpu() {
 #[test]
 fn non_finite_values_stop_the_run() {
     for backend in ["cpu", "gpu"] {
-        let dir = tempfile::tempdir().unwrap();
-        let sc = scene();
-        let m = sc.model().unwrap();
-        let mut st = initial_state(&sc, &m).unwrap();
-        st.vel[3] = [f64::NAN, 0.0, 0.0];
-        let mut sys: Box<dyn Backend> = match backend {
-            "cpu" => Box::new(CpuSystem::new(&m, &st, sc.skin).unwrap()),
-            _ => Box::new(gpu(&m, &st)),
-        };
-        let setup = RunSetup {
-            scene: &sc,
-            model: &m,
-            out: Some(dir.path()),
-            notes: vec![],
-        };
-        let e = run(sys.as_mut(), &setup, DriverState::fresh(), &mut |_| true)
-            .unwrap_err()
-            .to_string();
+        let e = failing_run(backend, |st| st.vel[3] = [f64::NAN, 0.0, 0.0]).error;
         assert!(e.contains("not finite"), "{backend}: {e}");
     }
 }
@@ -185,10 +201,7 @@ fn energy_check(backend: &str, growth: f64) -> std::result::Result<String, Strin
         axis: vec![],
         omega: vec![],
     };
-    let inner: Box<dyn Backend> = match backend {
-        "cpu" => Box::new(CpuSystem::new(&m, &st, sc.skin).unwrap()),
-        _ => Box::new(gpu(&m, &st)),
-    };
+    let inner = system(backend, &m, &st, sc.skin);
     let tol = inner.energy_round_off();
     let mut sys = Injecting {
         inner,

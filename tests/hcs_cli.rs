@@ -8,7 +8,7 @@ use haff::theory::hcs::{self, HcsOptions};
 use haff::theory::partial;
 use haff::theory::{Method, Temperatures};
 
-use support::{haff, one_message};
+use support::{RATES_AT, bad_input, haff};
 
 const Q: Method = Method::Quadrature { rel_tol: 1e-12 };
 
@@ -71,11 +71,7 @@ fn hcs_cli_json_and_bad_input() {
             "--nodes",
         ),
     ] {
-        let o = haff(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(one_message(&err), "{err}");
-        assert!(err.contains(flag) && !err.contains("panicked"), "{err}");
+        bad_input(&args, flag);
     }
 }
 
@@ -158,31 +154,16 @@ fn evolve_cli_writes_the_dem_columns() {
             "--theta0",
         ),
     ] {
-        let mut args = args.clone();
-        args.push(out.to_str().unwrap());
-        let o = haff(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(flag) && one_message(&err), "{err}");
+        bad_input(&support::args(&args, &[out.to_str().unwrap()]), flag);
     }
 }
 
 #[test]
 fn rates_at_cli_prints_the_library_rates() {
-    let o = haff(&[
-        "hcs",
-        "--xi",
-        "3",
-        "--beta",
-        "0.5",
-        "--alpha",
-        "0.9",
-        "--rates-at",
-        "1,0.5,2",
-        "--method",
-        "quadrature",
-        "--json",
-    ]);
+    let o = haff(&support::args(
+        &RATES_AT,
+        &["1,0.5,2", "--method", "quadrature", "--json"],
+    ));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rod = Rod::new(3.0).unwrap();
@@ -195,18 +176,5 @@ fn rates_at_cli_prints_the_library_rates() {
     assert_eq!(v["dtheta_dt"]["rr"].as_f64().unwrap(), r.theta.rr.value);
     assert_eq!(v["dt_s_dt"]["total"].as_f64().unwrap(), r.t_s.total.value);
     // a malformed state is a one-line usage error naming the flag
-    let o = haff(&[
-        "hcs",
-        "--xi",
-        "3",
-        "--beta",
-        "0.5",
-        "--alpha",
-        "0.9",
-        "--rates-at",
-        "1,0.5",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(err.contains("--rates-at") && one_message(&err), "{err}");
+    bad_input(&support::args(&RATES_AT, &["1,0.5"]), "--rates-at");
 }

@@ -2,28 +2,15 @@
 //! naming the flag (and the user's own path once) with exit 2, a run directory has one
 //! writer, signals keep what was computed, extreme temperatures do not overflow.
 
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod support;
+use support::haff;
 
-fn haff(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_haff"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
+/// [`support::bad_input`], and the cause of a failed file operation is named at most once.
 fn bad_input(args: &[&str], needle: &str) {
-    let o = haff(args);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    // One message line; clap's usage errors may add only their usage context.
-    assert!(support::one_message(&err), "{args:?}: one line: {err}");
-    assert!(err.contains(needle), "{args:?}: {err}");
-    assert!(
-        !err.contains("panicked") && err.matches("os error").count() <= 1,
-        "{err}"
-    );
+    let err = support::bad_input(args, needle);
+    assert!(err.matches("os error").count() <= 1, "{err}");
 }
 
 #[test]
@@ -85,21 +72,10 @@ fn bad_paths_and_values_exit_2_with_one_line() {
         "is not an integer",
     );
     bad_input(
-        &[
-            "hcs",
-            "--xi",
-            "3",
-            "--beta",
-            "0.5",
-            "--alpha",
-            "0.9",
-            "--rates-at",
-            "1,1,1",
-            "--method",
-            "sampling",
-            "--samples",
-            "1",
-        ],
+        &support::args(
+            &support::RATES_AT,
+            &["1,1,1", "--method", "sampling", "--samples", "1"],
+        ),
         "an error bar needs two samples",
     );
     bad_input(

@@ -159,6 +159,25 @@ fn sg(x: Option<f64>) -> String {
     x.map_or("—".into(), |s| format!("{s:+.1}σ"))
 }
 
+/// A predicted ratio to four decimals (`—` without one).
+fn predicted(x: Option<f64>) -> String {
+    x.map_or("—".into(), |x| format!("{x:.4}"))
+}
+
+/// A Markdown table's head: the paragraph `intro`, then the header row of `columns` and
+/// its rule.
+fn table_head(s: &mut String, intro: &str, columns: &[&str]) -> std::fmt::Result {
+    writeln!(s, "\n{intro}\n")?;
+    writeln!(s, "| {} |", columns.join(" | "))?;
+    writeln!(s, "|{}", "---|".repeat(columns.len()))
+}
+
+/// The rows of a plateaus table that name a scene: `(row, ξ, β, α)`.
+fn scene_rows(q: &Table) -> impl Iterator<Item = (usize, f64, f64, f64)> + '_ {
+    (0..q.rows.len())
+        .filter_map(|i| Some((i, num(q, i, "xi")?, num(q, i, "beta")?, num(q, i, "alpha")?)))
+}
+
 fn pct(x: f64) -> String {
     format!("{:+.1} %", 100.0 * x)
 }
@@ -222,15 +241,24 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     // β dependence at the shortest rods
     if let Some(&x0) = xis.first() {
         for &a in &alphas {
-            writeln!(
-                s,
-                "\nCooling state and parameter-free test at ξ = {x0}, α = {a} against β (predicted: `haff hcs`):\n"
+            table_head(
+                &mut s,
+                &format!(
+                    "Cooling state and parameter-free test at ξ = {x0}, α = {a} against β (predicted: `haff hcs`):"
+                ),
+                &[
+                    "β",
+                    "θ/T_R DEM",
+                    "predicted",
+                    "σ",
+                    "T_R/T_S DEM",
+                    "predicted",
+                    "σ",
+                    "Γ̃ meas./Eq. (12)",
+                    "σ from 1",
+                    "D_RS fit at this β [d²]",
+                ],
             )?;
-            writeln!(
-                s,
-                "| β | θ/T_R DEM | predicted | σ | T_R/T_S DEM | predicted | σ | Γ̃ meas./Eq. (12) | σ from 1 | D_RS fit at this β [d²] |"
-            )?;
-            writeln!(s, "|---|---|---|---|---|---|---|---|---|---|")?;
             for &b in &betas {
                 let Some(r) = find(p, x0, &cell(Some(b)), a) else {
                     continue;
@@ -240,11 +268,10 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
                     s,
                     "| {b} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     pm(ve(p, r, "theta_over_t_r")),
-                    num(p, r, "theta_over_t_r_predicted")
-                        .map_or("—".into(), |x| format!("{x:.4}")),
+                    predicted(num(p, r, "theta_over_t_r_predicted")),
                     sg(num(p, r, "theta_over_t_r_sigma_vs_predicted")),
                     pm(ve(p, r, "t_r_over_t_s")),
-                    num(p, r, "t_r_over_t_s_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                    predicted(num(p, r, "t_r_over_t_s_predicted")),
                     sg(num(p, r, "t_r_over_t_s_sigma_vs_predicted")),
                     pm(ve(p, r, "gamma_measured_over_eq12")),
                     sg(num(p, r, "gamma_measured_over_eq12_sigma_vs_1")),
@@ -254,15 +281,20 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
         }
     }
     // where the mean field misses
-    writeln!(
-        s,
-        "\nWhere the mean field misses (all β; θ/T_R and T_R/T_S against the predicted cooling state, Γ̃ against Eq. (12) at the measured ratios; largest |deviation| over β with its σ, and how many of the rows lie beyond 3σ):\n"
+    table_head(
+        &mut s,
+        "Where the mean field misses (all β; θ/T_R and T_R/T_S against the predicted cooling state, Γ̃ against Eq. (12) at the measured ratios; largest |deviation| over β with its σ, and how many of the rows lie beyond 3σ):",
+        &[
+            "ξ",
+            "α",
+            "θ/T_R − predicted",
+            "rows > 3σ",
+            "T_R/T_S − predicted",
+            "rows > 3σ",
+            "Γ̃ meas./Eq. (12) − 1",
+            "rows > 3σ",
+        ],
     )?;
-    writeln!(
-        s,
-        "| ξ | α | θ/T_R − predicted | rows > 3σ | T_R/T_S − predicted | rows > 3σ | Γ̃ meas./Eq. (12) − 1 | rows > 3σ |"
-    )?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|")?;
     for &a in &alphas {
         for &xi in &xis {
             let rows: Vec<usize> = (0..p.rows.len())
@@ -304,30 +336,28 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     // finite size
     if let Some(fs) = &fsize {
         let q = &fs.plateaus;
-        writeln!(
-            s,
-            "\nFinite-size check: {} (`tables/finite-size/`) against the main sweep (N = {}):\n",
-            fs.describe(),
-            main.n()
+        let (nm, nf) = (main.n(), fs.n());
+        table_head(
+            &mut s,
+            &format!(
+                "Finite-size check: {} (`tables/finite-size/`) against the main sweep (N = {nm}):",
+                fs.describe()
+            ),
+            &[
+                "ξ",
+                "β",
+                "α",
+                &format!("θ/T_R, N = {nm}"),
+                &format!("θ/T_R, N = {nf}"),
+                "predicted",
+                &format!("σ (N = {nf})"),
+                &format!("Γ̃ meas./Eq. (12), N = {nm}"),
+                &format!("N = {nf}"),
+                &format!("D_RS fit, N = {nm} [d²]"),
+                &format!("N = {nf} [d²]"),
+            ],
         )?;
-        writeln!(
-            s,
-            "| ξ | β | α | θ/T_R, N = {} | θ/T_R, N = {} | predicted | σ (N = {}) | Γ̃ meas./Eq. (12), N = {} | N = {} | D_RS fit, N = {} [d²] | N = {} [d²] |",
-            main.n(),
-            fs.n(),
-            fs.n(),
-            main.n(),
-            fs.n(),
-            main.n(),
-            fs.n()
-        )?;
-        writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|")?;
-        for i in 0..q.rows.len() {
-            let (Some(xi), Some(b), Some(a)) =
-                (num(q, i, "xi"), num(q, i, "beta"), num(q, i, "alpha"))
-            else {
-                continue;
-            };
+        for (i, xi, b, a) in scene_rows(q) {
             let bs = cell(Some(b));
             let r = find(p, xi, &bs, a);
             let (fm, ff) = (find(&main.fits, xi, &bs, a), find(&fs.fits, xi, &bs, a));
@@ -336,7 +366,7 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
                 "| {xi} | {b} | {a} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 pm(r.and_then(|r| ve(p, r, "theta_over_t_r"))),
                 pm(ve(q, i, "theta_over_t_r")),
-                num(q, i, "theta_over_t_r_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                predicted(num(q, i, "theta_over_t_r_predicted")),
                 sg(num(q, i, "theta_over_t_r_sigma_vs_predicted")),
                 pm(r.and_then(|r| ve(p, r, "gamma_measured_over_eq12"))),
                 pm(ve(q, i, "gamma_measured_over_eq12")),
@@ -348,32 +378,38 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     // soft engines
     for soft in &softs {
         let q = &soft.plateaus;
-        writeln!(
-            s,
-            "\nAlso: {} (`{}`):\n",
-            soft.describe(),
-            Path::new(&soft.dir)
-                .strip_prefix(tables.parent().unwrap_or(Path::new("")))
-                .unwrap_or(Path::new(&soft.dir))
-                .display()
+        table_head(
+            &mut s,
+            &format!(
+                "Also: {} (`{}`):",
+                soft.describe(),
+                Path::new(&soft.dir)
+                    .strip_prefix(tables.parent().unwrap_or(Path::new("")))
+                    .unwrap_or(Path::new(&soft.dir))
+                    .display()
+            ),
+            &[
+                "ξ",
+                "β",
+                "α",
+                "θ/T_R",
+                "predicted",
+                "σ",
+                "T_R/T_S",
+                "σ",
+                "Γ̃ meas./Eq. (12)",
+                "σ from 1",
+                "D_RS fit [d²]",
+                "vs mean field",
+            ],
         )?;
-        writeln!(
-            s,
-            "| ξ | β | α | θ/T_R | predicted | σ | T_R/T_S | σ | Γ̃ meas./Eq. (12) | σ from 1 | D_RS fit [d²] | vs mean field |"
-        )?;
-        writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
-        for i in 0..q.rows.len() {
-            let (Some(xi), Some(b), Some(a)) =
-                (num(q, i, "xi"), num(q, i, "beta"), num(q, i, "alpha"))
-            else {
-                continue;
-            };
+        for (i, xi, b, a) in scene_rows(q) {
             let fr = find(&soft.fits, xi, &cell(Some(b)), a);
             writeln!(
                 s,
                 "| {xi} | {b} | {a} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 pm(ve(q, i, "theta_over_t_r")),
-                num(q, i, "theta_over_t_r_predicted").map_or("—".into(), |x| format!("{x:.4}")),
+                predicted(num(q, i, "theta_over_t_r_predicted")),
                 sg(num(q, i, "theta_over_t_r_sigma_vs_predicted")),
                 pm(ve(q, i, "t_r_over_t_s")),
                 sg(num(q, i, "t_r_over_t_s_sigma_vs_predicted")),

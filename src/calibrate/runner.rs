@@ -453,7 +453,7 @@ impl SceneRunner for MeanFieldRunner {
             t.comment(line);
         }
         t.write(&dir.join("timeseries.csv"))?;
-        let json = serde_json::json!({ "runner": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT });
+        let json = serde_json::json!({ "runner": "mean-field", "engine": "mean-field", "scene": scene, "settings": self, "d_rs_true": self.true_d_rs(scene.xi)?, "version": crate::provenance::VERSION, "commit": crate::provenance::COMMIT });
         crate::io::write_atomic(
             &dir.join("run.json"),
             serde_json::to_string_pretty(&json)?.as_bytes(),

@@ -178,10 +178,9 @@ pub struct LoadedRun {
     pub wall_seconds: Option<f64>,
 }
 
-/// The engine named by a run's `run.json`: its top-level `engine` entry, else the `runner`
-/// entry (`mean-field`, whose `scene` also names an engine key), else the `engine` in
-/// `scene`, else `soft` for the spring–dashpot DEM (whose `model` holds a `stiffness`),
-/// else `unknown`.
+/// The engine named by a run's `run.json`: its top-level `engine` entry (the event engine,
+/// the mean-field runner), else the `engine` in `scene`, else `soft` for the
+/// spring–dashpot DEM (whose `model` holds a `stiffness`), else `unknown`.
 pub fn engine_of(dir: &Path) -> String {
     let Some(v) = std::fs::read_to_string(dir.join("run.json"))
         .ok()
@@ -191,7 +190,6 @@ pub fn engine_of(dir: &Path) -> String {
     };
     let s = |p: &str| v.pointer(p).and_then(|x| x.as_str()).map(String::from);
     s("/engine")
-        .or_else(|| s("/runner"))
         .or_else(|| s("/scene/engine"))
         .or_else(|| v.pointer("/model/stiffness").map(|_| "soft".to_string()))
         .unwrap_or_else(|| "unknown".into())

@@ -83,3 +83,34 @@ pub fn one_message(err: &str) -> bool {
                 || l.starts_with("For more information")
         })
 }
+
+/// Bad input on the command line: `haff args` exits with status 2 and one message (see
+/// [`one_message`]) that contains `needle` (the flag, or what is wrong), without a panic.
+/// Returns the message.
+pub fn bad_input(args: &[&str], needle: &str) -> String {
+    let o = haff(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(one_message(&err), "{args:?}: one line: {err}");
+    assert!(err.contains(needle), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    err.into_owned()
+}
+
+/// `haff hcs --rates-at` for the mixture ξ = 3, β = 0.5, α = 0.9; the state
+/// `T_S,T_R,θ` and further flags follow.
+pub const RATES_AT: [&str; 8] = [
+    "hcs",
+    "--xi",
+    "3",
+    "--beta",
+    "0.5",
+    "--alpha",
+    "0.9",
+    "--rates-at",
+];
+
+/// `base` followed by `extra`.
+pub fn args<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+    base.iter().chain(extra).copied().collect()
+}
