@@ -1,7 +1,10 @@
 // Shared declarations of every haff DEM kernel (prepended to each kernel file by
 // `src/dem/gpu/mod.rs` with `concat!(include_str!(..))`). The model is the contract of
-// `src/dem/mod.rs`, in f32. Binding numbers and meanings are listed once, here; the CPU
-// twins in `src/dem/gpu/twin.rs` take the same buffers in the same order.
+// `src/dem/mod.rs`, in f32. The buffer table is declared once on the Rust side
+// (`storage_buffers!` in `src/dem/gpu/layout.rs`: binding, name, element type); the
+// bindings below must match it, which the test `shader_bindings_match_the_rust_table`
+// checks by parsing this file with naga. The CPU twins in `src/dem/gpu/twin.rs` take the
+// same buffers in the same order.
 
 // Pipeline-overridable constant: false for a sphere-only scene (beta = 0). Every rod code
 // path (axis/omega/torque loads and stores, closest points of segments, lever arms, axis

@@ -90,40 +90,124 @@ impl FlatState {
     }
 }
 
-/// Host copies of every storage buffer, in binding order (bindings 1–14 of
-/// `shaders/common.wgsl`). The twins operate on these.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Buffers {
+/// Declares the storage buffers once: the host copies ([`Buffers`]), the binding table
+/// ([`Slot`]: binding number, name, WGSL element type, element size), and each buffer's
+/// bytes and readback. GPU buffer creation, the bind group layout, the bind group and the
+/// readback in [`super::GpuSystem`] all iterate [`Slot::ALL`]; `shaders/common.wgsl`
+/// keeps its own WGSL declarations (WGSL has no include), and a test parses them with
+/// naga and checks them against this table.
+macro_rules! storage_buffers {
+    ($( $(#[$doc:meta])* $slot:ident = $binding:literal: $field:ident: $ty:ty, $wgsl:literal; )*) => {
+        /// Host copies of every storage buffer, in binding order (bindings 1–14 of
+        /// `shaders/common.wgsl`). The twins operate on these.
+        #[derive(Debug, Clone, PartialEq, Default)]
+        pub struct Buffers {
+            $( $(#[$doc])* pub $field: Vec<$ty>, )*
+        }
+
+        /// A storage buffer: its binding number in `shaders/common.wgsl` is the
+        /// discriminant (binding 0 is the uniform [`super::Params`]).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Slot {
+            $(
+                #[doc = concat!("Binding ", stringify!($binding), ": `", stringify!($field), "`, `array<", $wgsl, ">`.")]
+                $slot = $binding,
+            )*
+        }
+
+        impl Slot {
+            /// Every storage buffer, in binding order.
+            pub const ALL: [Slot; [$(stringify!($slot)),*].len()] = [$(Slot::$slot),*];
+
+            /// The binding number.
+            pub fn binding(self) -> u32 {
+                self as u32
+            }
+
+            /// Position in [`Self::ALL`] (bindings are `1..=ALL.len()`).
+            pub fn index(self) -> usize {
+                self as usize - 1
+            }
+
+            /// The variable's name in WGSL (and the field of [`Buffers`]).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $( Slot::$slot => stringify!($field), )*
+                }
+            }
+
+            /// The WGSL element type of the buffer's runtime-sized array.
+            pub fn wgsl_element(self) -> &'static str {
+                match self {
+                    $( Slot::$slot => $wgsl, )*
+                }
+            }
+
+            /// Bytes per element of the host copy.
+            pub fn element_size(self) -> usize {
+                match self {
+                    $( Slot::$slot => std::mem::size_of::<$ty>(), )*
+                }
+            }
+        }
+
+        impl Buffers {
+            /// The host copy of buffer `s` as bytes.
+            pub fn bytes(&self, s: Slot) -> &[u8] {
+                match s {
+                    $( Slot::$slot => bytemuck::cast_slice(&self.$field), )*
+                }
+            }
+
+            /// Every buffer read back by `r`.
+            pub(crate) fn read_with<R: ReadSlot>(r: &R) -> Result<Self, R::Error> {
+                Ok(Buffers {
+                    $( $field: r.read(Slot::$slot)?, )*
+                })
+            }
+        }
+    };
+}
+
+/// Something that reads a storage buffer back to the host ([`super::GpuSystem`]).
+pub(crate) trait ReadSlot {
+    /// The error of a failed readback.
+    type Error;
+    /// The elements of buffer `s`.
+    fn read<T: bytemuck::Pod>(&self, s: Slot) -> Result<Vec<T>, Self::Error>;
+}
+
+storage_buffers! {
     /// 1: fixed-point centres.
-    pub pos: Vec<[u32; 4]>,
+    Pos = 1: pos: [u32; 4], "vec4<u32>";
     /// 2: velocities.
-    pub vel: Vec<[f32; 4]>,
+    Vel = 2: vel: [f32; 4], "vec4<f32>";
     /// 3: forces, `w` = largest overlap of the particle.
-    pub force: Vec<[f32; 4]>,
+    Force = 3: force: [f32; 4], "vec4<f32>";
     /// 4: rod axes (1 dummy element without rods).
-    pub axis: Vec<[f32; 4]>,
+    Axis = 4: axis: [f32; 4], "vec4<f32>";
     /// 5: rod angular velocities.
-    pub omega: Vec<[f32; 4]>,
+    Omega = 5: omega: [f32; 4], "vec4<f32>";
     /// 6: rod torques.
-    pub torque: Vec<[f32; 4]>,
+    Torque = 6: torque: [f32; 4], "vec4<f32>";
     /// 7: contacts with higher-index partners.
-    pub contact_count: Vec<u32>,
+    ContactCount = 7: contact_count: u32, "u32";
     /// 8: per-cell counts / scatter cursors.
-    pub cell_counter: Vec<u32>,
+    CellCounter = 8: cell_counter: u32, "atomic<u32>";
     /// 9: cell starts (`n_cells + 1`).
-    pub cell_start: Vec<u32>,
+    CellStart = 9: cell_start: u32, "u32";
     /// 10: particle indices by cell.
-    pub cell_particles: Vec<u32>,
+    CellParticles = 10: cell_particles: u32, "u32";
     /// 11: cell of each particle.
-    pub particle_cell: Vec<u32>,
+    ParticleCell = 11: particle_cell: u32, "u32";
     /// 12: `sums` workgroup partials (3 per workgroup).
-    pub partials: Vec<[f32; 4]>,
+    Partials = 12: partials: [f32; 4], "vec4<f32>";
     /// 13: per block of `WG_SCAN` cells: count totals, then their exclusive prefix
     /// (`n_blocks + 1` entries).
-    pub block_sums: Vec<u32>,
+    BlockSums = 13: block_sums: u32, "u32";
     /// 14: per particle, contacts begun (`j > i`) and the bits of the peak overlap since
     /// the last `sums`.
-    pub health: Vec<[u32; 2]>,
+    Health = 14: health: [u32; 2], "vec2<u32>";
 }
 
 impl Buffers {
@@ -153,6 +237,83 @@ impl Buffers {
             partials: vec![[0.0; 4]; 3 * sums_workgroups(params.n) as usize],
             block_sums: vec![0; scan_blocks(params.n_cells) as usize + 1],
             health: vec![[0; 2]; n],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wgpu::naga;
+
+    /// WGSL spelling of a naga element type (the few the buffers use).
+    fn wgsl_name(module: &naga::Module, ty: naga::Handle<naga::Type>) -> String {
+        let scalar = |s: naga::Scalar| match (s.kind, s.width) {
+            (naga::ScalarKind::Uint, 4) => "u32".to_string(),
+            (naga::ScalarKind::Sint, 4) => "i32".to_string(),
+            (naga::ScalarKind::Float, 4) => "f32".to_string(),
+            other => format!("{other:?}"),
+        };
+        match &module.types[ty].inner {
+            naga::TypeInner::Scalar(s) => scalar(*s),
+            naga::TypeInner::Atomic(s) => format!("atomic<{}>", scalar(*s)),
+            naga::TypeInner::Vector { size, scalar: s } => {
+                format!("vec{}<{}>", *size as u32, scalar(*s))
+            }
+            other => format!("{other:?}"),
+        }
+    }
+
+    /// The bindings `shaders/common.wgsl` declares are the Rust table's: binding 0 the
+    /// uniform `Params` (same size), then every [`Slot`] in order with its name, a
+    /// read-write runtime-sized array of its element type, and an array stride equal to
+    /// the host element's size — so a buffer added, removed, renamed, reordered or retyped
+    /// on one side only fails here.
+    #[test]
+    fn shader_bindings_match_the_rust_table() {
+        let src = include_str!("../../../shaders/common.wgsl");
+        let module = naga::front::wgsl::parse_str(src).expect("common.wgsl parses");
+        let mut globals: Vec<(u32, &naga::GlobalVariable)> = module
+            .global_variables
+            .iter()
+            .filter_map(|(_, g)| g.binding.as_ref().map(|b| (b, g)))
+            .map(|(b, g)| {
+                assert_eq!(b.group, 0);
+                (b.binding, g)
+            })
+            .collect();
+        globals.sort_by_key(|(b, _)| *b);
+        assert_eq!(globals.len(), 1 + Slot::ALL.len());
+        let (b0, params) = globals[0];
+        assert_eq!((b0, params.name.as_deref()), (0, Some("params")));
+        assert_eq!(params.space, naga::AddressSpace::Uniform);
+        assert_eq!(
+            module.types[params.ty].inner.size(module.to_ctx()) as usize,
+            std::mem::size_of::<Params>()
+        );
+        for (k, (&slot, &(binding, g))) in Slot::ALL.iter().zip(&globals[1..]).enumerate() {
+            assert_eq!(slot.index(), k);
+            assert_eq!(binding, slot.binding(), "{slot:?}");
+            assert_eq!(g.name.as_deref(), Some(slot.name()), "binding {binding}");
+            assert!(
+                matches!(
+                    g.space,
+                    naga::AddressSpace::Storage { access } if access == naga::StorageAccess::LOAD | naga::StorageAccess::STORE
+                ),
+                "{slot:?}: {:?}",
+                g.space
+            );
+            match &module.types[g.ty].inner {
+                naga::TypeInner::Array {
+                    base,
+                    size: naga::ArraySize::Dynamic,
+                    stride,
+                } => {
+                    assert_eq!(wgsl_name(&module, *base), slot.wgsl_element(), "{slot:?}");
+                    assert_eq!(*stride as usize, slot.element_size(), "{slot:?}");
+                }
+                other => panic!("{slot:?}: not a runtime-sized array: {other:?}"),
+            }
         }
     }
 }

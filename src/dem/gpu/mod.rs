@@ -38,7 +38,7 @@ mod system;
 pub mod twin;
 
 pub use kernels::{Kernel, WG, WG_SCAN, WG_SUMS, scan_blocks, sums_workgroups, validate_kernel};
-pub use layout::{Buffers, FlatState, POS_SCALE, from_fixed, to_fixed};
+pub use layout::{Buffers, FlatState, POS_SCALE, Slot, from_fixed, to_fixed};
 pub use params::{CELL_OCCUPANCY, Params, damping_factor, max_contact_distance};
 pub use system::{AdapterProbe, GpuSystem, Harvest, Pipeline, probe_adapter, sums_from_partials};
 

@@ -1,7 +1,7 @@
 //! `GpuSystem`: the device, the pipelines, the buffers, and the host side of each call.
 
 use super::kernels::{Kernel, WG};
-use super::layout::{Buffers, FlatState};
+use super::layout::{Buffers, FlatState, ReadSlot, Slot};
 use super::params::Params;
 use super::{GpuError, one_line};
 use crate::dem::state::{Model, State, Sums};
@@ -16,29 +16,18 @@ pub enum Pipeline {
     Mixture,
 }
 
-/// The GPU buffers, in binding order.
+/// The GPU buffers: the uniform parameters (binding 0) and the storage buffers in the
+/// order of [`Slot::ALL`].
 struct GpuBuffers {
     params: wgpu::Buffer,
     storage: Vec<wgpu::Buffer>,
 }
 
-/// Index of each storage buffer in [`GpuBuffers::storage`] (binding − 1).
-mod slot {
-    pub const POS: usize = 0;
-    pub const VEL: usize = 1;
-    pub const FORCE: usize = 2;
-    pub const AXIS: usize = 3;
-    pub const OMEGA: usize = 4;
-    pub const TORQUE: usize = 5;
-    pub const CONTACT_COUNT: usize = 6;
-    pub const CELL_COUNT: usize = 7;
-    pub const CELL_START: usize = 8;
-    pub const CELL_PARTICLES: usize = 9;
-    pub const PARTICLE_CELL: usize = 10;
-    pub const PARTIALS: usize = 11;
-    pub const BLOCK_SUMS: usize = 12;
-    pub const HEALTH: usize = 13;
-    pub const COUNT: usize = 14;
+impl GpuBuffers {
+    /// Storage buffer `s`.
+    fn get(&self, s: Slot) -> &wgpu::Buffer {
+        &self.storage[s.index()]
+    }
 }
 
 /// Steps per command buffer in [`GpuSystem::step`] (bounds the encoder's size).
@@ -86,7 +75,7 @@ impl GpuSystem {
         let (adapter, probe) = request_adapter()?;
         let info = probe.description.clone();
         let limits = adapter.limits();
-        let need_buffers = slot::COUNT as u64;
+        let need_buffers = Slot::ALL.len() as u64;
         if (limits.max_storage_buffers_per_shader_stage as u64) < need_buffers {
             return Err(GpuError::Limits {
                 adapter: info,
@@ -129,7 +118,8 @@ impl GpuSystem {
         } else {
             Pipeline::Mixture
         };
-        let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = (0..=slot::COUNT as u32)
+        let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = std::iter::once(0)
+            .chain(Slot::ALL.map(Slot::binding))
             .map(|b| wgpu::BindGroupLayoutEntry {
                 binding: b,
                 visibility: wgpu::ShaderStages::COMPUTE,
@@ -194,16 +184,10 @@ impl GpuSystem {
             binding: 0,
             resource: buffers.params.as_entire_binding(),
         })
-        .chain(
-            buffers
-                .storage
-                .iter()
-                .enumerate()
-                .map(|(k, b)| wgpu::BindGroupEntry {
-                    binding: k as u32 + 1,
-                    resource: b.as_entire_binding(),
-                }),
-        )
+        .chain(Slot::ALL.map(|s| wgpu::BindGroupEntry {
+            binding: s.binding(),
+            resource: buffers.get(s).as_entire_binding(),
+        }))
         .collect();
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("dem-bind-group"),
@@ -252,7 +236,7 @@ impl GpuSystem {
     /// Size in bytes of the rod buffers (axis, omega, torque): 16 (one dummy `vec4`) in a
     /// sphere-only scene.
     pub fn rod_buffer_bytes(&self) -> u64 {
-        self.buffers.storage[slot::AXIS].size()
+        self.buffers.get(Slot::Axis).size()
     }
 
     /// Advances `n_steps` velocity-Verlet steps (model contract of [`crate::dem`]).
@@ -276,7 +260,7 @@ impl GpuSystem {
     /// [`Self::take_peak_overlap`].
     pub fn sums(&mut self) -> Result<Sums, GpuError> {
         self.run_kernels(&[Kernel::Sums]);
-        let partials: Vec<[f32; 4]> = self.read(slot::PARTIALS)?;
+        let partials: Vec<[f32; 4]> = self.read(Slot::Partials)?;
         let (s, h) = sums_from_partials(&partials);
         self.collisions += h.begun;
         self.peak_overlap = self.peak_overlap.max(h.peak_overlap);
@@ -311,14 +295,14 @@ impl GpuSystem {
     /// The current state in f64 (centres `hi + lo`).
     pub fn download(&mut self) -> Result<State, GpuError> {
         let nr = self.params.n_rods as usize;
-        let mut axis: Vec<[f32; 4]> = self.read(slot::AXIS)?;
-        let mut omega: Vec<[f32; 4]> = self.read(slot::OMEGA)?;
+        let mut axis: Vec<[f32; 4]> = self.read(Slot::Axis)?;
+        let mut omega: Vec<[f32; 4]> = self.read(Slot::Omega)?;
         axis.truncate(nr);
         omega.truncate(nr);
         Ok(FlatState {
             n_spheres: self.n_spheres,
-            pos: self.read(slot::POS)?,
-            vel: self.read(slot::VEL)?,
+            pos: self.read(Slot::Pos)?,
+            vel: self.read(Slot::Vel)?,
             axis,
             omega,
         }
@@ -334,20 +318,13 @@ impl GpuSystem {
             "GpuSystem::upload: particle counts differ from the system's"
         );
         let flat = FlatState::from_state(state, self.box_len);
-        let w = |s: usize, d: &[[f32; 4]]| {
-            self.queue
-                .write_buffer(&self.buffers.storage[s], 0, bytemuck::cast_slice(d))
-        };
+        let w = |s: Slot, d: &[u8]| self.queue.write_buffer(self.buffers.get(s), 0, d);
         // centres are fixed-point u32, the other buffers f32
-        self.queue.write_buffer(
-            &self.buffers.storage[slot::POS],
-            0,
-            bytemuck::cast_slice(&flat.pos),
-        );
-        w(slot::VEL, &flat.vel);
+        w(Slot::Pos, bytemuck::cast_slice(&flat.pos));
+        w(Slot::Vel, bytemuck::cast_slice(&flat.vel));
         if !flat.axis.is_empty() {
-            w(slot::AXIS, &flat.axis);
-            w(slot::OMEGA, &flat.omega);
+            w(Slot::Axis, bytemuck::cast_slice(&flat.axis));
+            w(Slot::Omega, bytemuck::cast_slice(&flat.omega));
         }
         self.refresh_forces();
     }
@@ -397,49 +374,19 @@ impl GpuSystem {
 
     /// Host copies of every storage buffer (for the parity tests).
     pub fn buffers(&mut self) -> Result<Buffers, GpuError> {
-        Ok(Buffers {
-            pos: self.read(slot::POS)?,
-            vel: self.read(slot::VEL)?,
-            force: self.read(slot::FORCE)?,
-            axis: self.read(slot::AXIS)?,
-            omega: self.read(slot::OMEGA)?,
-            torque: self.read(slot::TORQUE)?,
-            contact_count: self.read(slot::CONTACT_COUNT)?,
-            cell_counter: self.read(slot::CELL_COUNT)?,
-            cell_start: self.read(slot::CELL_START)?,
-            cell_particles: self.read(slot::CELL_PARTICLES)?,
-            particle_cell: self.read(slot::PARTICLE_CELL)?,
-            partials: self.read(slot::PARTIALS)?,
-            block_sums: self.read(slot::BLOCK_SUMS)?,
-            health: self.read(slot::HEALTH)?,
-        })
+        Buffers::read_with(self)
     }
 
     /// Overwrites every storage buffer with `b` (same sizes as [`GpuSystem::buffers`]
     /// returns; panics otherwise). For the parity tests.
     pub fn set_buffers(&mut self, b: &Buffers) {
-        let parts: [&[u8]; slot::COUNT] = [
-            bytemuck::cast_slice(&b.pos),
-            bytemuck::cast_slice(&b.vel),
-            bytemuck::cast_slice(&b.force),
-            bytemuck::cast_slice(&b.axis),
-            bytemuck::cast_slice(&b.omega),
-            bytemuck::cast_slice(&b.torque),
-            bytemuck::cast_slice(&b.contact_count),
-            bytemuck::cast_slice(&b.cell_counter),
-            bytemuck::cast_slice(&b.cell_start),
-            bytemuck::cast_slice(&b.cell_particles),
-            bytemuck::cast_slice(&b.particle_cell),
-            bytemuck::cast_slice(&b.partials),
-            bytemuck::cast_slice(&b.block_sums),
-            bytemuck::cast_slice(&b.health),
-        ];
-        for (k, bytes) in parts.iter().enumerate() {
-            let buf = &self.buffers.storage[k];
+        for s in Slot::ALL {
+            let (bytes, buf) = (b.bytes(s), self.buffers.get(s));
             assert_eq!(
                 bytes.len() as u64,
                 buf.size(),
-                "GpuSystem::set_buffers: buffer {k} has the wrong size"
+                "GpuSystem::set_buffers: buffer {} has the wrong size",
+                s.name()
             );
             self.queue.write_buffer(buf, 0, bytes);
         }
@@ -455,8 +402,8 @@ impl GpuSystem {
 
     /// Copies storage buffer `s` back to the host ([`GpuError::Readback`] when the
     /// staging buffer cannot be mapped, e.g. after a lost device).
-    fn read<T: Pod>(&self, s: usize) -> Result<Vec<T>, GpuError> {
-        let src = &self.buffers.storage[s];
+    fn read_buffer<T: Pod>(&self, s: Slot) -> Result<Vec<T>, GpuError> {
+        let src = self.buffers.get(s);
         let size = src.size();
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -491,6 +438,13 @@ impl GpuSystem {
         };
         staging.unmap();
         Ok(out)
+    }
+}
+
+impl ReadSlot for GpuSystem {
+    type Error = GpuError;
+    fn read<T: Pod>(&self, s: Slot) -> Result<Vec<T>, GpuError> {
+        self.read_buffer(s)
     }
 }
 
@@ -602,22 +556,10 @@ fn create_buffers(device: &wgpu::Device, params: &Params, host: &Buffers) -> Gpu
             usage,
         })
     };
-    let storage = vec![
-        init("pos", bytemuck::cast_slice(&host.pos)),
-        init("vel", bytemuck::cast_slice(&host.vel)),
-        init("force", bytemuck::cast_slice(&host.force)),
-        init("axis", bytemuck::cast_slice(&host.axis)),
-        init("omega", bytemuck::cast_slice(&host.omega)),
-        init("torque", bytemuck::cast_slice(&host.torque)),
-        init("contact_count", bytemuck::cast_slice(&host.contact_count)),
-        init("cell_counter", bytemuck::cast_slice(&host.cell_counter)),
-        init("cell_start", bytemuck::cast_slice(&host.cell_start)),
-        init("cell_particles", bytemuck::cast_slice(&host.cell_particles)),
-        init("particle_cell", bytemuck::cast_slice(&host.particle_cell)),
-        init("partials", bytemuck::cast_slice(&host.partials)),
-        init("block_sums", bytemuck::cast_slice(&host.block_sums)),
-        init("health", bytemuck::cast_slice(&host.health)),
-    ];
+    let storage = Slot::ALL
+        .iter()
+        .map(|&s| init(s.name(), host.bytes(s)))
+        .collect();
     GpuBuffers {
         params: params_buf,
         storage,
