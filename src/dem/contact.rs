@@ -7,7 +7,7 @@
 //! copies of the soft law, by design (f32, parity-tested).
 
 use crate::dem::scene::damping_coefficient;
-use crate::dem::state::{Damping, Model};
+use crate::dem::state::{Damping, Model, Particles};
 use crate::geometry::segment::closest_params;
 
 /// `a·b`.
@@ -59,6 +59,45 @@ pub struct Body {
     pub radius: f64,
     /// True for a rod (has lever arms and rotation).
     pub rod: bool,
+}
+
+impl Body {
+    /// The contact body of a particle of `p` at centre `x` with velocity `v`: for a rod
+    /// (`rod = true`) half-length `L`, radius `r`, axis `u` and angular velocity `w`; for a
+    /// sphere `L = 0`, radius `σ`, and `u = ẑ`, `ω = 0` whatever is passed (spheres carry
+    /// no rotation). The one builder of a body from a particle's state, on every engine
+    /// (see also [`State::body`](crate::dem::state::State::body)).
+    #[inline(always)]
+    pub fn new(
+        p: &Particles,
+        rod: bool,
+        x: [f64; 3],
+        v: [f64; 3],
+        u: [f64; 3],
+        w: [f64; 3],
+    ) -> Body {
+        if rod {
+            Body {
+                x,
+                v,
+                u,
+                w,
+                half_len: p.rod_half_length,
+                radius: p.rod_radius,
+                rod: true,
+            }
+        } else {
+            Body {
+                x,
+                v,
+                u: [0.0, 0.0, 1.0],
+                w: [0.0; 3],
+                half_len: 0.0,
+                radius: p.sphere_radius,
+                rod: false,
+            }
+        }
+    }
 }
 
 /// Geometry of a pair `(a, b)`: closest points `p_a = x_a + s_a u_a`, `p_b = x_b + s_b u_b`,

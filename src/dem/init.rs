@@ -48,18 +48,9 @@ pub fn initial_state(scene: &Scene, model: &Model) -> Result<State> {
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); nc * nc * nc];
     let mut pos = Vec::with_capacity(n);
     let mut axis = Vec::with_capacity(nr);
-    let body = |x: [f64; 3], u: [f64; 3], is_rod: bool| Body {
-        x,
-        v: [0.0; 3],
-        u,
-        w: [0.0; 3],
-        half_len: if is_rod { model.rod_half_length } else { 0.0 },
-        radius: if is_rod {
-            model.rod_radius
-        } else {
-            model.sphere_radius
-        },
-        rod: is_rod,
+    let particles = model.particles();
+    let body = |x: [f64; 3], u: [f64; 3], is_rod: bool| {
+        Body::new(&particles, is_rod, x, [0.0; 3], u, [0.0; 3])
     };
     let max_tries = 10_000 * n.max(1);
     let mut tries = 0usize;

@@ -85,19 +85,19 @@ struct Particle {
 }
 
 fn particles<'a>(s: &'a State, m: &'a Model, scale: f64) -> impl Iterator<Item = Particle> + 'a {
+    let p = m.particles();
     (0..s.len()).map(move |i| {
-        let v = s.vel[i];
-        let rod = i >= s.n_spheres;
+        let b = s.body(&p, i);
         Particle {
-            rod,
-            pos: s.pos[i],
-            vel: [v[0] / scale, v[1] / scale, v[2] / scale],
-            quat: if rod {
-                quaternion_z_to(s.axis[i - s.n_spheres])
+            rod: b.rod,
+            pos: b.x,
+            vel: [b.v[0] / scale, b.v[1] / scale, b.v[2] / scale],
+            quat: if b.rod {
+                quaternion_z_to(b.u)
             } else {
                 [0.0, 0.0, 0.0, 1.0]
             },
-            radius: if rod { m.rod_radius } else { m.sphere_radius },
+            radius: b.radius,
         }
     })
 }

@@ -149,6 +149,19 @@ pub struct State {
 }
 
 impl State {
+    /// Particle `i` as a contact body of `p` ([`Body::new`](crate::dem::contact::Body::new);
+    /// rods are the indices from `n_spheres`).
+    pub fn body(&self, p: &Particles, i: usize) -> crate::dem::contact::Body {
+        let rod = i >= self.n_spheres;
+        let (u, w) = if rod {
+            let k = i - self.n_spheres;
+            (self.axis[k], self.omega[k])
+        } else {
+            ([0.0, 0.0, 1.0], [0.0; 3])
+        };
+        crate::dem::contact::Body::new(p, rod, self.pos[i], self.vel[i], u, w)
+    }
+
     /// Total number of particles `N`.
     pub fn len(&self) -> usize {
         self.pos.len()

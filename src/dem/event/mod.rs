@@ -505,25 +505,10 @@ impl EventEngine {
         wrap(&mut x, self.p.box_len);
         if i >= self.ns {
             let k = i - self.ns;
-            Body {
-                x,
-                v,
-                u: rotate(self.u[k], self.w[k], h),
-                w: self.w[k],
-                half_len: self.p.rod_half_length,
-                radius: self.p.rod_radius,
-                rod: true,
-            }
+            let u = rotate(self.u[k], self.w[k], h);
+            Body::new(&self.p, true, x, v, u, self.w[k])
         } else {
-            Body {
-                x,
-                v,
-                u: [0.0, 0.0, 1.0],
-                w: [0.0; 3],
-                half_len: 0.0,
-                radius: self.p.sphere_radius,
-                rod: false,
-            }
+            Body::new(&self.p, false, x, v, [0.0; 3], [0.0; 3])
         }
     }
 
