@@ -1085,28 +1085,19 @@ impl CpuSystem {
     }
 
     fn body_global(&self, i: usize) -> Body {
-        let m = &self.model;
+        let p = self.model.particles();
         if i >= self.ns {
             let k = i - self.ns;
-            Body {
-                x: self.pos[i],
-                v: self.vel[i],
-                u: self.axis[k],
-                w: self.omega[k],
-                half_len: m.rod_half_length,
-                radius: m.rod_radius,
-                rod: true,
-            }
+            Body::new(
+                &p,
+                true,
+                self.pos[i],
+                self.vel[i],
+                self.axis[k],
+                self.omega[k],
+            )
         } else {
-            Body {
-                x: self.pos[i],
-                v: self.vel[i],
-                u: [0.0, 0.0, 1.0],
-                w: [0.0; 3],
-                half_len: 0.0,
-                radius: m.sphere_radius,
-                rod: false,
-            }
+            Body::new(&p, false, self.pos[i], self.vel[i], [0.0; 3], [0.0; 3])
         }
     }
 
@@ -1120,27 +1111,11 @@ impl CpuSystem {
         is_rod: bool,
         l: usize,
     ) -> Body {
-        let m = &self.model;
+        let p = self.model.particles();
         if is_rod {
-            Body {
-                x: ep_x[l],
-                v: ep_v[l],
-                u: ep_u[l],
-                w: ep_w[l],
-                half_len: m.rod_half_length,
-                radius: m.rod_radius,
-                rod: true,
-            }
+            Body::new(&p, true, ep_x[l], ep_v[l], ep_u[l], ep_w[l])
         } else {
-            Body {
-                x: ep_x[l],
-                v: ep_v[l],
-                u: [0.0, 0.0, 1.0],
-                w: [0.0; 3],
-                half_len: 0.0,
-                radius: m.sphere_radius,
-                rod: false,
-            }
+            Body::new(&p, false, ep_x[l], ep_v[l], [0.0; 3], [0.0; 3])
         }
     }
 
