@@ -9,6 +9,7 @@
 
 use haff::dem::contact::{Body, collision_impulse, cross, dot, geometry, normal_kinematics};
 use haff::dem::event::predict::{PairOutcome, PredictStats, fly, gap_at, rod_pair, sphere_sphere};
+use haff::dem::state::Particles;
 use haff::geometry::Rod;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -37,27 +38,16 @@ fn perp(rng: &mut Xoshiro256PlusPlus, u: [f64; 3], mag: f64) -> [f64; 3] {
 }
 
 fn body(rod: &Rod, is_rod: bool, x: [f64; 3], v: [f64; 3], u: [f64; 3], w: [f64; 3]) -> Body {
-    if is_rod {
-        Body {
-            x,
-            v,
-            u,
-            w,
-            half_len: rod.half_length(),
-            radius: rod.radius,
-            rod: true,
-        }
-    } else {
-        Body {
-            x,
-            v,
-            u: [0.0, 0.0, 1.0],
-            w: [0.0; 3],
-            half_len: 0.0,
-            radius: 0.5,
-            rod: false,
-        }
-    }
+    // the shapes of a sphere (σ = 1/2) and of `rod`; the box, inertia and α are unused
+    let p = Particles {
+        box_len: f64::INFINITY,
+        sphere_radius: 0.5,
+        rod_radius: rod.radius,
+        rod_half_length: rod.half_length(),
+        rod_inertia: f64::NAN,
+        alpha: ALPHA,
+    };
+    Body::new(&p, is_rod, x, v, u, w)
 }
 
 /// A random approach of `b` towards `a` of geometry class `class` (0 tip–tip, 1 side–side,
