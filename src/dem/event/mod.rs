@@ -68,10 +68,18 @@ use serde::{Deserialize, Serialize};
 
 /// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick and
 /// is carried out elastically (Luding & McNamara's TC model, Granular Matter 1, 113
-/// (1998)): two rods in a near line contact can otherwise rock with ever shorter
-/// intervals into a finite-time collapse. The mean free time is `O(10)` in these units,
-/// so the rule touches a negligible fraction of collisions; their number is reported.
-pub const QUICK_RECOLLISION: f64 = 1e-5;
+/// (1998), whose window is the contact duration `t_c` of the corresponding soft
+/// particles): a rod's end pressed against another rod (or a sphere against a turning
+/// rod) bounces with ever shorter intervals into a finite-time collapse, where the soft
+/// model has one enduring contact. The soft engine's contact lasts `t_c ≈ π δ/v ≈ 3·10⁻²`
+/// at its designed overlap `δ = 10⁻² d` and thermal speeds; the window is a thirtieth of
+/// that. Each elastic bounce of such a chattering pair keeps the normal velocity it had
+/// when the interval fell below the window, so the window sets how many bounces an
+/// enduring contact takes (about its duration over the window): at `10⁻⁵` a rod resting
+/// on another rod took up to 10⁵ bounces at ξ = 4 and tripped the collapse guard; at
+/// `10⁻³` it takes hundreds. The mean free time is `O(10)` in these units, so genuine
+/// binary collisions are not touched; the number of quick re-collisions is reported.
+pub const QUICK_RECOLLISION: f64 = 1e-3;
 /// Quick re-collisions within one advance before the collapse guard may stop the run.
 pub const COLLAPSE_MIN: u64 = 10_000;
 /// Fraction of the events of one advance that quick re-collisions must exceed to stop: the
@@ -89,6 +97,14 @@ pub const EVENTS_PER_ADVANCE_PER_PARTICLE: u64 = 20;
 pub const MAX_HORIZON: f64 = 100.0;
 /// Relative change of `T` per check above which an elastic run (`α = 1`) is stopped.
 pub const ELASTIC_DRIFT_STOP: f64 = 1e-8;
+/// Largest overlap of hard particles tolerated at a health check (units of `d`; issue
+/// 11): contacts are located to the round-off of the root of the gap (~10⁻¹⁵ d at unit
+/// distances), so a gap below −10⁻⁹ d means a missed or mis-timed collision.
+pub const OVERLAP_STOP: f64 = 1e-9;
+/// Relative growth of `T` per check tolerated at `α < 1`: above the f64 round-off of the
+/// temperature sums ([`crate::dem::backend::f64_sum_round_off`], 2.3·10⁻¹³ for
+/// N ≤ 10⁵) and of a rescaling (2 ε in `v²`).
+pub const ENERGY_GROWTH_STOP: f64 = 1e-12;
 
 const NONE: u32 = u32::MAX;
 
@@ -228,6 +244,64 @@ pub struct EventCheckpoint {
     pub quick_dt: u64,
     /// Work counters.
     pub stats: EventStats,
+}
+
+impl EventCheckpoint {
+    /// Why this checkpoint cannot continue a run of `n_spheres` spheres and `n_rods` rods
+    /// with particles `p` (issue 11): the particle arrays as in
+    /// [`crate::dem::state::check_restored`], every per-particle array of length `N`, and
+    /// finite local times no later than the clock. Called on resume, before restoring.
+    pub fn validate(
+        &self,
+        p: &Particles,
+        n_spheres: usize,
+        n_rods: usize,
+    ) -> std::result::Result<(), String> {
+        if self.n_spheres != n_spheres {
+            return Err(format!(
+                "it holds {} spheres, the run has {n_spheres}",
+                self.n_spheres
+            ));
+        }
+        crate::dem::state::check_restored(
+            n_spheres,
+            n_rods,
+            p.box_len,
+            &unbits3(&self.pos),
+            &unbits3(&self.vel),
+            &unbits3(&self.axis),
+            &unbits3(&self.omega),
+        )?;
+        let n = n_spheres + n_rods;
+        let lens = [
+            self.local_time.len(),
+            self.counter.len(),
+            self.cell.len(),
+            self.pending.len(),
+            self.last.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(format!(
+                "its per-particle event arrays have lengths {lens:?}, the run has {n} particles"
+            ));
+        }
+        let now = f64::from_bits(self.now);
+        if !(now.is_finite() && now >= 0.0) {
+            return Err(format!("its clock {now:e} is not a finite time >= 0"));
+        }
+        if let Some(i) = self
+            .local_time
+            .iter()
+            .map(|&b| f64::from_bits(b))
+            .position(|t| !(t.is_finite() && t <= now))
+        {
+            return Err(format!(
+                "particle {i}: local time {:e} is not finite or later than the clock {now:e}",
+                f64::from_bits(self.local_time[i])
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The event-driven engine (f64, serial).
@@ -493,9 +567,9 @@ impl EventEngine {
         }
     }
 
-    /// Particle `i` as a contact body at time `t` (free flight from its local time).
+    /// Centre of particle `i` at time `t` (free flight from its local time, wrapped).
     #[inline]
-    fn body_at(&self, i: usize, t: f64) -> Body {
+    fn position_at(&self, i: usize, t: f64) -> [f64; 3] {
         let h = t - self.tl[i];
         let mut x = self.x[i];
         let v = self.v[i];
@@ -503,6 +577,25 @@ impl EventEngine {
             x[c] += v[c] * h;
         }
         wrap(&mut x, self.p.box_len);
+        x
+    }
+
+    /// Contact reach `R + L` of particle `i` (the radius of its bounding sphere).
+    #[inline]
+    fn reach_of(&self, i: usize) -> f64 {
+        if i >= self.ns {
+            self.p.rod_radius + self.p.rod_half_length
+        } else {
+            self.p.sphere_radius
+        }
+    }
+
+    /// Particle `i` as a contact body at time `t` (free flight from its local time).
+    #[inline]
+    fn body_at(&self, i: usize, t: f64) -> Body {
+        let h = t - self.tl[i];
+        let x = self.position_at(i, t);
+        let v = self.v[i];
         if i >= self.ns {
             let k = i - self.ns;
             let u = rotate(self.u[k], self.w[k], h);
@@ -589,9 +682,28 @@ impl EventEngine {
                 if ku == i {
                     continue;
                 }
-                let bk = self.body_at(ku, now);
-                let r = min_image(bi.x, bk.x, b);
+                // the partner's centre first: most pairs are out of reach, and turning a
+                // rod's axis to `now` (a sine and a cosine) is then not needed
+                let xk = self.position_at(ku, now);
+                let r = min_image(bi.x, xk, b);
                 let horizon = best.t - now;
+                let rod_k = ku >= self.ns;
+                if bi.rod || rod_k {
+                    let dv = [
+                        self.v[ku][0] - bi.v[0],
+                        self.v[ku][1] - bi.v[1],
+                        self.v[ku][2] - bi.v[2],
+                    ];
+                    let reach = bi.radius + bi.half_len + self.reach_of(ku);
+                    match predict::within_reach(r, dv, reach) {
+                        Some((t_in, _)) if t_in <= horizon => {}
+                        _ => {
+                            st.pairs += 1;
+                            continue;
+                        }
+                    }
+                }
+                let bk = self.body_at(ku, now);
                 let tau = if !bi.rod && !bk.rod {
                     let dv = [bk.v[0] - bi.v[0], bk.v[1] - bi.v[1], bk.v[2] - bi.v[2]];
                     st.pairs += 1;
@@ -928,9 +1040,16 @@ impl Engine for EventEngine {
         if !finite {
             return Err("a kinetic energy or the momentum is not finite".into());
         }
+        // hard particles never overlap: the cell-list scan (O(N)) after every advance
+        let overlap = self.max_overlap();
+        if !(overlap <= OVERLAP_STOP) {
+            return Err(format!(
+                "two hard particles overlap by {overlap:.3e} d (more than {OVERLAP_STOP:e} d): a collision was missed"
+            ));
+        }
         let t_prev = f64::from_bits(mem.t_prev);
         if self.p.alpha < 1.0 {
-            if t > t_prev * (1.0 + 1e-12) {
+            if t > t_prev * (1.0 + ENERGY_GROWTH_STOP) {
                 return Err(format!(
                     "the energy grew at alpha < 1 (T from {t_prev:.15e} to {t:.15e})"
                 ));
@@ -960,7 +1079,8 @@ impl Engine for EventEngine {
             "cells_per_side": self.grid.nc,
             "cell_side [d]": self.grid.side,
             "health": {
-                "energy_check": format!("stop if T grows at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
+                "energy_check": format!("stop if T grows by more than {ENERGY_GROWTH_STOP:e} relative per check at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
+                "overlap_check": format!("stop if two particles overlap by more than {OVERLAP_STOP:e} d at a check (after every advance)"),
                 "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick and elastic (TC model); stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the events of one advance are quick"),
                 "quick_recollisions": self.stats.quick_recollisions,
             },
