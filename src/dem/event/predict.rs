@@ -526,12 +526,10 @@ pub fn rod_pair(
             }
             continue;
         }
-        if f < POLISH_GAP
-            && vn < 0.0
-            && let Some(root) = polish(a, b, t, f, vn, region, t_end, speed, inv_inertia, st)
-        {
-            return PairOutcome::Contact(root);
-        }
+        // (no Newton polish: an uncertified Newton step can jump over a dip of the gap below
+        // zero, a contact missed; the slab and end-contact steps approach a contact
+        // Newton-like while staying certified)
+        let _ = (POLISH_GAP, region);
         let ca = if speed > 0.0 {
             f / speed
         } else {
@@ -562,6 +560,7 @@ pub fn rod_pair(
     }
 }
 
+#[allow(dead_code)]
 /// Newton polish from `t0` (gap `f0 > 0`, closing at `v_n = fp0 < 0`, contact-free up to
 /// `t0`): `τ ← τ − f/f'` with `f' = v_n`, in the contact region `region` only. Returns the
 /// contact time (the latest certified non-overlapping time within [`CONTACT_GAP`]), or
