@@ -14,8 +14,9 @@
 //!   home of the rule).
 //! - **Prediction** never misses a contact ([`predict`]): the exact quadratic for two
 //!   spheres; for rods conservative advancement on the exact segment–segment distance with
-//!   the closing-speed bound `V = |v_ij| + L_i|ω_i| + L_j|ω_j|`, then a safeguarded Newton
-//!   polish to round-off in a checked contact region. Invalid states are defined:
+//!   the closing-speed bound `V = |v_ij| + L_i|ω_i| + L_j|ω_j|`, with larger steps from
+//!   three more certified lower bounds on the gap (axes, slab, end contact) down to a
+//!   gap of round-off size. Invalid states are defined:
 //!   overlapping and approaching collides now; overlapping and receding is ignored until
 //!   separated; the pair just processed is not found again at the same instant.
 //!

@@ -11,14 +11,11 @@
 //!   `V = |Δv| + L_a|ω_a| + L_b|ω_b|` (every point of a core segment moves at most
 //!   `|v| + L|ω|`), so the conservative-advancement step `τ += f(τ)/V` never passes a
 //!   contact. The search runs only while the bounding spheres (radius `R + L`) overlap
-//!   (the quadratic again) and up to the horizon. Once the gap is below [`POLISH_GAP`] and
-//!   closing, a safeguarded Newton iteration polishes the root to round-off: by the
-//!   envelope theorem `f'(τ) = v_n(τ)`, the normal velocity of the contact law at the
-//!   closest points; every iterate must stay in the contact region of the start
-//!   (side–side, cap–side, cap–cap: whether each closest point is at a segment end), an
-//!   iterate that overlaps is bracketed with the last non-overlapping one and the root
-//!   found by bisection on the non-overlapping side; if an iterate leaves the region,
-//!   recedes, or leaves the window, advancing resumes from the last certified time.
+//!   (the quadratic again) and up to the horizon. Three more certified lower bounds on the
+//!   gap give larger safe steps where `f/V` crawls: the distance of the infinite axes, the
+//!   separating slab of the current normal, and the smooth distance of an end contact
+//!   (each function's docs); near a contact the slab step is Newton-like (`≈ f/|v_n|`).
+//!   No uncertified Newton step is taken: one can jump over a dip of the gap below zero.
 //! - **Invalid states** are defined, not corrected: overlapping (`f ≤ 0`) and approaching
 //!   (`v_n < 0`) collides now (`τ = 0`); touching or overlapping and receding is ignored
 //!   until the pair separates (skipped in steps that double from [`SEPARATION_STEP`], capped
@@ -30,10 +27,8 @@
 use crate::dem::contact::{Body, ContactGeometry, cross, dot, geometry, normal_kinematics};
 use crate::dem::flight::rotate;
 
-/// Gap (units of `d`) below which a pair counts as touching; the Newton polish reaches it.
+/// Gap (units of `d`) below which a pair counts as touching; the certified steps reach it.
 pub const CONTACT_GAP: f64 = 1e-13;
-/// Gap below which the Newton polish starts (units of `d`).
-pub const POLISH_GAP: f64 = 1e-3;
 /// Step taken past a touching-and-receding state (simulated time units).
 pub const SEPARATION_STEP: f64 = 1e-12;
 /// Largest overlap a re-approach could build up while a touching, receding pair is
@@ -61,7 +56,8 @@ pub struct PredictStats {
     pub pairs: u64,
     /// Conservative-advancement steps.
     pub ca_steps: u64,
-    /// Newton iterations.
+    /// Newton iterations (none since the polish was removed; kept so that run.json and
+    /// checkpoints keep their fields).
     pub newton_steps: u64,
     /// Newton polishes abandoned (advancing resumed).
     pub newton_rejected: u64,
@@ -460,8 +456,8 @@ fn end_step(a: &Body, b: &Body, g: &ContactGeometry, target: f64) -> f64 {
     root.min(window)
 }
 
-/// Earliest contact of the pair in `[0, horizon]` by conservative advancement and a
-/// safeguarded Newton polish (module docs). `a.x` is the origin of the pair frame, `b.x`
+/// Earliest contact of the pair in `[0, horizon]` by conservative advancement with the
+/// certified step bounds (module docs). `a.x` is the origin of the pair frame, `b.x`
 /// the minimum-image offset.
 pub fn rod_pair(
     a: &Body,
@@ -491,7 +487,7 @@ pub fn rod_pair(
             return PairOutcome::Clear;
         }
         let (fa, fb) = (fly(a, t), fly(b, t));
-        let (f, vn, region, geo) = gap_of(&fa, &fb, inv_inertia);
+        let (f, vn, _, geo) = gap_of(&fa, &fb, inv_inertia);
         st.ca_steps += 1;
         steps += 1;
         if f <= CONTACT_GAP {
@@ -526,10 +522,9 @@ pub fn rod_pair(
             }
             continue;
         }
-        // (no Newton polish: an uncertified Newton step can jump over a dip of the gap below
-        // zero, a contact missed; the slab and end-contact steps approach a contact
-        // Newton-like while staying certified)
-        let _ = (POLISH_GAP, region);
+        // no Newton polish: an uncertified Newton step can jump over a dip of the gap below
+        // zero (a contact missed); the slab and end-contact steps approach a contact
+        // Newton-like while staying certified
         let ca = if speed > 0.0 {
             f / speed
         } else {
@@ -558,81 +553,4 @@ pub fn rod_pair(
             };
         }
     }
-}
-
-#[allow(dead_code)]
-/// Newton polish from `t0` (gap `f0 > 0`, closing at `v_n = fp0 < 0`, contact-free up to
-/// `t0`): `τ ← τ − f/f'` with `f' = v_n`, in the contact region `region` only. Returns the
-/// contact time (the latest certified non-overlapping time within [`CONTACT_GAP`]), or
-/// `None` when the polish must be abandoned.
-#[allow(clippy::too_many_arguments)]
-fn polish(
-    a: &Body,
-    b: &Body,
-    t0: f64,
-    f0: f64,
-    fp0: f64,
-    region: u8,
-    t_end: f64,
-    speed: f64,
-    inv_inertia: f64,
-    st: &mut PredictStats,
-) -> Option<f64> {
-    let _ = speed;
-    let (mut t, mut f, mut fp) = (t0, f0, fp0);
-    for _ in 0..40 {
-        st.newton_steps += 1;
-        let tn = t - f / fp;
-        if !(tn > t) {
-            // no progress in the clock's resolution: touching
-            return (f <= CONTACT_GAP * 10.0).then_some(t);
-        }
-        if tn > t_end {
-            st.newton_rejected += 1;
-            return None;
-        }
-        let (fnew, fpn, reg, _) = gap_at(a, b, tn, inv_inertia);
-        if reg != region {
-            st.newton_rejected += 1;
-            return None;
-        }
-        if fnew < 0.0 {
-            // overshot into overlap: bracket [t, tn] and bisect, keeping the left end
-            // non-overlapping
-            let (mut lo, mut hi) = (t, tn);
-            let mut flo = f;
-            for _ in 0..200 {
-                if flo <= CONTACT_GAP {
-                    break;
-                }
-                let mid = 0.5 * (lo + hi);
-                if !(mid > lo && mid < hi) {
-                    break;
-                }
-                // secant guess safeguarded by the bracket
-                let (fm, _, _, _) = gap_at(a, b, mid, inv_inertia);
-                st.newton_steps += 1;
-                if fm < 0.0 {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                    flo = fm;
-                }
-            }
-            let (_, vlo, _, _) = gap_at(a, b, lo, inv_inertia);
-            return (vlo < 0.0).then_some(lo);
-        }
-        if fnew <= CONTACT_GAP {
-            return (fpn < 0.0).then_some(tn);
-        }
-        if fpn >= 0.0 {
-            st.newton_rejected += 1;
-            return None;
-        }
-        t = tn;
-        f = fnew;
-        fp = fpn;
-    }
-    st.newton_rejected += 1;
-    None
 }
