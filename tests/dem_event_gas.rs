@@ -188,6 +188,9 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
 /// Granular Matter 1, 57 (1998)); and Enskog's collision frequency per particle
 /// `ω = 4 χ n d² √(π k_B T/m)` with `k_B T = T/3` (haff's T is twice the kinetic energy
 /// per particle), so collisions accumulate as `dC/dt = N ω/2`.
+/// 24 seeds: with 8 the seed-to-seed spread put the standard error of 1/t₀ above 0.5 %/3
+/// in one of two realizations tried (the measured deficit is −0.4 % ± 0.13 %, within the
+/// 0.5 % asked but not by many errors; N = 2000 and 8000 gave −0.57 % and −0.74 %).
 #[test]
 fn hard_spheres_follow_haff_and_enskog() {
     use std::f64::consts::PI;
@@ -198,7 +201,7 @@ fn hard_spheres_follow_haff_and_enskog() {
         / (81.0 - 17.0 * alpha + 30.0 * alpha * alpha * (1.0 - alpha));
     let gamma = 4.0 * PI / (PI.sqrt() * 3f64.powf(1.5));
     let predicted = 0.5 * (1.0 - alpha * alpha) * n * gamma * chi * (1.0 + 3.0 * a2 / 16.0);
-    let seeds: Vec<u64> = (1..=8).collect();
+    let seeds: Vec<u64> = (1..=24).collect();
     let mut slopes = Vec::new();
     let mut freq = Vec::new();
     for &seed in &seeds {

@@ -18,8 +18,17 @@ use std::path::{Path, PathBuf};
 pub use crate::dem::engine::{CHECK_STEPS, OVERLAP_STOP_FACTOR};
 /// Rescale when `T` (simulated) falls below `T_target/2`, to `T_target = 1` (contract).
 pub const RESCALE_BELOW: f64 = 0.5;
-/// Write a checkpoint at least this often (wall-clock seconds), besides every output.
+/// Write a checkpoint at least this often (wall-clock seconds) while the run goes on;
+/// an interrupt (SIGINT, SIGTERM) and the end of the run always write one.
 pub const CHECKPOINT_WALL_S: f64 = 30.0;
+/// A checkpoint at an output is skipped while the wall time since the last one is below
+/// [`CHECKPOINT_MIN_S`] or below this many times the last one's own cost: writing a
+/// 1.2 MB checkpoint at each of ~190 outputs took a fifth of an N = 4096 event run, and a
+/// 10⁶-particle checkpoint takes seconds. So checkpoints cost at most ~1/20 of the run,
+/// and a kill (SIGKILL, power loss) loses at most [`CHECKPOINT_WALL_S`] of work.
+pub const CHECKPOINT_COST_RATIO: f64 = 20.0;
+/// At most one checkpoint per this many wall seconds at outputs.
+pub const CHECKPOINT_MIN_S: f64 = 1.0;
 
 /// Something the caller may want to show.
 #[derive(Debug, Clone, PartialEq)]
@@ -272,6 +281,8 @@ pub fn run_engine(
     let scene = setup.scene;
     let started = std::time::Instant::now();
     let mut last_ckpt = std::time::Instant::now();
+    // wall seconds the last checkpoint took to write (none yet: write at the first output)
+    let mut ckpt_cost = 0.0_f64;
     if let Some(r) = &st.finished {
         // The checkpoint holds every row: rewrite the files from it, so that a finished
         // run whose time series was damaged afterwards is restored exactly.
@@ -402,8 +413,11 @@ pub fn run_engine(
         if wrote {
             write(&st, "running", backend, started.elapsed().as_secs_f64())?;
         }
-        if wrote || last_ckpt.elapsed().as_secs_f64() > CHECKPOINT_WALL_S {
+        let since = last_ckpt.elapsed().as_secs_f64();
+        if since > CHECKPOINT_WALL_S || (wrote && since > CHECKPOINT_MIN_S.max(CHECKPOINT_COST_RATIO * ckpt_cost)) {
+            let t0 = std::time::Instant::now();
             save_checkpoint(backend, setup, &st)?;
+            ckpt_cost = t0.elapsed().as_secs_f64();
             last_ckpt = std::time::Instant::now();
         }
         let fraction = progress_fraction(scene, time, temps.t, tau);

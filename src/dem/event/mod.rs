@@ -333,8 +333,14 @@ pub struct EventEngine {
 
 use crate::dem::cpu::{from_bits as unbits3, to_bits as bits3};
 
+/// Cell side as a fraction of the mean spacing `n^{-1/3}`, when the reach allows it.
+/// Smaller cells mean fewer partners per prediction but more cell crossings; at N = 4096,
+/// η = 0.007 the CPU time to T/T(0) = 1e-2 falls by 10–40 % from 1 to 0.6 (spheres, β = 0.5
+/// at ξ = 1.25 and 3, rods at ξ = 1.25 and 4) and rises again at 0.5 for some scenes.
+const CELL_OVER_SPACING: f64 = 0.6;
+
 /// Largest centre–centre distance at which two particles present can touch, and the
-/// number density, give the cell side `max(reach, n^{-1/3})` (units of `d`).
+/// number density, give the cell side `max(reach, 0.6 n^{-1/3})` (units of `d`).
 fn cell_count(p: &Particles, ns: usize, nr: usize) -> usize {
     let mut reach: f64 = 0.0;
     if ns >= 2 {
@@ -349,7 +355,7 @@ fn cell_count(p: &Particles, ns: usize, nr: usize) -> usize {
     let n = (ns + nr) as f64;
     let spacing = (p.box_len.powi(3) / n).cbrt();
     // a hair above the reach, so that round-off in the cell bookkeeping cannot matter
-    let side = (reach * (1.0 + 1e-9)).max(spacing);
+    let side = (reach * (1.0 + 1e-9)).max(CELL_OVER_SPACING * spacing);
     ((p.box_len / side).floor() as usize).max(1)
 }
 
