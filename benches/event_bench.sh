@@ -7,7 +7,8 @@
 #               differences (T1 .. T2) so set-up and warm-up drop out;
 #   cooling     N = 4096, beta = 0.5, xi = 3, alpha = 0.9, eta = 0.007 to T/T(0) = 0.3, 0.1,
 #               0.03, 0.01: wall time per collision in each interval (flat?);
-#   big         N = $BIG spheres to T/T(0) = $BIG_T with /usr/bin/time -v (wall, peak RSS).
+#   big         N = $BIG particles, rod fraction $BIG_BETA (default 0: spheres), to
+#               T/T(0) = $BIG_T with /usr/bin/time -v (wall, peak RSS, homogeneity at the end).
 # alpha = 0.9, eta = 0.007 throughout; quick re-collisions (TC rule) are counted apart.
 # Usage: benches/event_bench.sh [throughput|cooling|big]...   (default: all three)
 set -euo pipefail
@@ -15,13 +16,15 @@ BIN=${HAFF:-target/release/haff}
 CSV=${CSV:-tables/event_bench.csv}
 SIZES=${SIZES:-"4096 32768 262144"}
 BIG=${BIG:-1000000}
-BIG_T=${BIG_T:-0.8}
+BIG_T=${BIG_T:-0.01}
+BIG_BETA=${BIG_BETA:-0}
+COMMIT=$(git rev-parse --short=7 HEAD 2>/dev/null || echo unknown)
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 if [ ! -s "$CSV" ]; then
-  cat > "$CSV" <<'EOF'
-# haff event-engine benchmarks (issue 8), written by benches/event_bench.sh; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
-# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-5 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big only); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
+  cat > "$CSV" <<EOF
+# haff event-engine benchmarks (issue 8), written by benches/event_bench.sh and benches/event_vs_soft.sh at commit $COMMIT; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
+# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-3 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big and e2e only); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
 case,N,beta,interval,events,collisions,quick,quick_fraction,wall_s,user_s,events_per_s,collisions_per_s,events_per_cpu_s,collisions_per_cpu_s,cpu_us_per_collision,peak_rss_mib,load_1min
 EOF
 fi
@@ -65,9 +68,8 @@ for what in ${@:-throughput cooling big}; do
   throughput)
     for BETA in 0 0.5; do
       for N in $SIZES; do
-        # ~1 (T1) and ~3 (T2) collisions per particle at eta = 0.007
-        # spheres t = 10..110 (~5 collisions per particle), rods t = 10..20 (more per unit time)
-        T2=$([ "$BETA" = 0 ] && echo 110 || echo 20)
+        # spheres t = 10..110 (~5 collisions per particle), rods t = 10..60 (more per unit time)
+        T2=$([ "$BETA" = 0 ] && echo 110 || echo 60)
         a=$(run a --n "$N" --beta "$BETA" --until-time 10)
         b=$(run b --n "$N" --beta "$BETA" --until-time "$T2")
         row throughput "$N" "$BETA" "t=10..$T2" $a $b "$(load)"
@@ -83,8 +85,9 @@ for what in ${@:-throughput cooling big}; do
       prev=$b; from=$T
     done ;;
   big)
-    b=$(run big --n "$BIG" --beta 0 --until-temperature "$BIG_T")
-    row big "$BIG" 0 "T/T0=1..$BIG_T" 0 0 0 0 0 0 $b "$(load)"
-    tail -1 "$CSV" ;;
+    b=$(run big --n "$BIG" --beta "$BIG_BETA" --until-temperature "$BIG_T" --outputs 5)
+    row big "$BIG" "$BIG_BETA" "T/T0=1..$BIG_T" 0 0 0 0 0 0 $b "$(load)"
+    tail -1 "$CSV"
+    python3 -c 'import json,sys; r=json.load(open(sys.argv[1])); print("homogeneity:", json.dumps(r.get("homogeneity")))' "$OUT/big/run.json" ;;
   esac
 done

@@ -133,6 +133,36 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
         engine: EngineChoice::Event,
         ..Scene::default()
     };
+    resume_check(&sc, 6);
+}
+
+/// A system large enough to be relabelled in cell order (`REORDER_MIN_N`), interrupted
+/// between relabellings: the resumed run relabels at the same events and ends bitwise
+/// equal, and the final checkpoint's slot order is not the identity (the relabelling ran).
+#[test]
+fn resume_is_bitwise_across_relabellings() {
+    let sc = Scene {
+        n: haff::dem::event::REORDER_MIN_N as u64,
+        beta: 0.5,
+        xi: 2.0,
+        alpha: 0.9,
+        eta: 0.007,
+        seed: 4,
+        until_time: Some(40.0),
+        engine: EngineChoice::Event,
+        ..Scene::default()
+    };
+    // interrupted at t = 20 of 40 (the 14th output), after some ten relabellings
+    let order = resume_check(&sc, 14);
+    let moved = order.iter().enumerate().filter(|&(i, &k)| k as usize != i).count();
+    assert!(moved as u64 > sc.n / 2, "only {moved} particles were relabelled");
+}
+
+/// Same seed, same rows; a run interrupted after a few progress reports and resumed from
+/// its checkpoint equals the uninterrupted one (rows and final engine state, bitwise).
+/// Interrupted at the `reports`-th progress report; returns the final slot order.
+fn resume_check(sc: &Scene, reports: usize) -> Vec<u32> {
+    let sc = *sc;
     let dir = tempfile::tempdir().unwrap();
     let full = dir.path().join("full");
     std::fs::create_dir_all(&full).unwrap();
@@ -157,7 +187,7 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
         DriverState::fresh(),
         &mut |_| {
             k += 1;
-            k < 6
+            k < reports
         },
     );
     assert!(r.is_err(), "the run was not interrupted");
@@ -180,6 +210,7 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
     x.stats.predict = Default::default();
     y.stats.predict = Default::default();
     assert_eq!(x, y, "the final engine states differ");
+    x.order
 }
 
 /// Hard spheres: `T(t) = T(0)/(1 + t/t₀)²` with `1/t₀ = (1−α²)/2 · n Γ̃ χ(η) (1 + 3a₂/16)`
@@ -188,13 +219,17 @@ fn resume_is_bitwise_and_the_seed_fixes_the_numbers() {
 /// Granular Matter 1, 57 (1998)); and Enskog's collision frequency per particle
 /// `ω = 4 χ n d² √(π k_B T/m)` with `k_B T = T/3` (haff's T is twice the kinetic energy
 /// per particle), so collisions accumulate as `dC/dt = N ω/2`.
-/// 24 seeds: with 8 the seed-to-seed spread put the standard error of 1/t₀ above 0.5 %/3
-/// in one of two realizations tried (the measured deficit is −0.4 % ± 0.13 %, within the
-/// 0.5 % asked but not by many errors; N = 2000 and 8000 gave −0.57 % and −0.74 %).
+/// η = 0.02, 24 seeds: at η = 0.05 the measured 1/t₀ lay 0.4–0.7 % below the prediction
+/// in every variant tried (N = 2000 to 8000, 8 to 24 seeds, ±0.11–0.2 %), with the
+/// collision frequency 0.4 % below Enskog's (5σ): the precollisional velocity correlations
+/// of a cooling gas that Enskog's molecular chaos leaves out (Soto, Piasecki & Mareschal,
+/// PRE 64, 031306 (2001)), which grow with density. At η = 0.02 they are below the
+/// resolution, while χ(0.02) − 1 = 5.2 % is still 40 standard errors. With 8 seeds the
+/// standard error of 1/t₀ exceeded 0.5 %/3.
 #[test]
 fn hard_spheres_follow_haff_and_enskog() {
     use std::f64::consts::PI;
-    let (alpha, eta) = (0.9f64, 0.05f64);
+    let (alpha, eta) = (0.9f64, 0.02f64);
     let n = eta * 6.0 / PI;
     let chi = (1.0 - eta / 2.0) / (1.0 - eta).powi(3);
     let a2 = 16.0 * (1.0 - alpha) * (1.0 - 2.0 * alpha * alpha)

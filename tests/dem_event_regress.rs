@@ -65,3 +65,59 @@ fn side_side_recontact_after_a_collision_is_found() {
         );
     }
 }
+
+/// The TC rule looks at either particle's last collision, with any partner, within
+/// `QUICK_ANY_PARTNER` of the window: a sphere hit from the left and, 10⁻⁷ later, from the
+/// right (a particle squeezed between two others, as a rod was between a sphere and a rod
+/// in a stalled run at ξ = 3, N = 4096) has its second collision elastic. A same-pair rule
+/// made it inelastic.
+#[test]
+fn a_collision_soon_after_one_with_another_partner_is_elastic() {
+    use haff::dem::event::EventEngine;
+    use haff::dem::state::{Particles, State};
+    let p = Particles {
+        box_len: 30.0,
+        sphere_radius: 0.5,
+        rod_radius: 0.3,
+        rod_half_length: 0.5,
+        rod_inertia: 0.1,
+        alpha: 0.9,
+    };
+    // A → B ← C along x: gaps 1e-5 (A–B) and 1.0195e-5 (B–C); 24 spheres at rest far away
+    let mut pos = vec![
+        [14.0 - 1e-5, 15.0, 15.0],
+        [15.0, 15.0, 15.0],
+        [16.0 + 1.0195e-5, 15.0, 15.0],
+    ];
+    let mut vel = vec![[1.0, 0.0, 0.0], [0.0; 3], [-1.0, 0.0, 0.0]];
+    for k in 0..24 {
+        let (a, b, c) = (k % 4, (k / 4) % 4, k / 16);
+        pos.push([1.0 + 6.0 * a as f64, 1.0 + 6.0 * b as f64, 1.0 + 6.0 * c as f64]);
+        vel.push([0.0; 3]);
+    }
+    let st = State {
+        n_spheres: 27,
+        pos,
+        vel,
+        axis: vec![],
+        omega: vec![],
+    };
+    let mut e = EventEngine::new(&p, &st).unwrap();
+    let energy = |e: &EventEngine| e.raw_sums().sphere_mv2;
+    // the first collision (A–B at t = 1e-5) takes (1 − α²) μ g² = 0.095 from Σ m v² = 2
+    assert!(e.run_until(1.005e-5, 1000));
+    assert_eq!(e.stats().collisions, 1);
+    let e1 = energy(&e);
+    assert!((e1 - (2.0 - 0.5 * (1.0 - 0.81))).abs() < 1e-12, "energy {e1}");
+    // the second (B–C at t = 1.01e-5) follows B's first by 1e-7, within the window
+    // QUICK_RECOLLISION · QUICK_ANY_PARTNER / √T_sim ≈ 3.7e-6 (T_sim = 2/27): elastic
+    assert!(e.run_until(1.0105e-5, 1000));
+    assert_eq!(e.stats().collisions, 2);
+    assert_eq!(e.stats().quick_recollisions, 1);
+    assert!(
+        (energy(&e) - e1).abs() < 1e-12 * e1,
+        "B–C dissipated: {} -> {}",
+        e1,
+        energy(&e)
+    );
+}

@@ -196,143 +196,12 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     let mut s = String::new();
     writeln!(s, "{BEGIN}")?;
     let p = &main.plateaus;
-    let alphas = distinct(p, "alpha");
-    let xis = distinct(p, "xi");
-    let betas = distinct(p, "beta");
     writeln!(
         s,
         "\nMain sweep: {} (`tables/plateaus.csv`, `tables/d_rs_fit.csv`). Errors are standard errors of the mean over the seeds; σ is the distance from the prediction in those errors.\n",
         main.describe()
     )?;
-    // D_RS
-    let f = &main.fits;
-    write!(s, "| ξ |")?;
-    for a in &alphas {
-        write!(s, " D_RS fit, α = {a} [d²] | vs mean field |")?;
-    }
-    writeln!(s, " D_RS mean field [d²] | D_RR [d²] |")?;
-    writeln!(s, "|---|{}---|---|", "---|---|".repeat(alphas.len()))?;
-    for &xi in &xis {
-        write!(s, "| {xi} |")?;
-        let mut exact = None;
-        let mut rr = None;
-        for &a in &alphas {
-            let r = find(f, xi, "all", a);
-            let v = r.and_then(|r| ve(f, r, "d_rs_fit"));
-            exact = exact.or(r.and_then(|r| num(f, r, "d_rs_exact")));
-            rr = rr.or(r.and_then(|r| num(f, r, "d_rr")));
-            let sig = r.and_then(|r| num(f, r, "d_rs_fit_sigma_vs_exact"));
-            let rel = v.zip(exact).map(|(v, e)| v.0 / e - 1.0);
-            write!(
-                s,
-                " {} | {}{} |",
-                pm(v),
-                rel.map_or(String::new(), pct),
-                sig.map_or(String::new(), |x| format!(" ({x:+.1}σ)"))
-            )?;
-        }
-        writeln!(
-            s,
-            " {} | {} |",
-            exact.map_or("—".into(), |x| format!("{x:.2}")),
-            rr.map_or("—".into(), |x| format!("{x:.2}"))
-        )?;
-    }
-    // β dependence at the shortest rods
-    if let Some(&x0) = xis.first() {
-        for &a in &alphas {
-            table_head(
-                &mut s,
-                &format!(
-                    "Cooling state and parameter-free test at ξ = {x0}, α = {a} against β (predicted: `haff hcs`):"
-                ),
-                &[
-                    "β",
-                    "θ/T_R DEM",
-                    "predicted",
-                    "σ",
-                    "T_R/T_S DEM",
-                    "predicted",
-                    "σ",
-                    "Γ̃ meas./Eq. (12)",
-                    "σ from 1",
-                    "D_RS fit at this β [d²]",
-                ],
-            )?;
-            for &b in &betas {
-                let Some(r) = find(p, x0, &cell(Some(b)), a) else {
-                    continue;
-                };
-                let fr = find(f, x0, &cell(Some(b)), a);
-                writeln!(
-                    s,
-                    "| {b} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                    pm(ve(p, r, "theta_over_t_r")),
-                    predicted(num(p, r, "theta_over_t_r_predicted")),
-                    sg(num(p, r, "theta_over_t_r_sigma_vs_predicted")),
-                    pm(ve(p, r, "t_r_over_t_s")),
-                    predicted(num(p, r, "t_r_over_t_s_predicted")),
-                    sg(num(p, r, "t_r_over_t_s_sigma_vs_predicted")),
-                    pm(ve(p, r, "gamma_measured_over_eq12")),
-                    sg(num(p, r, "gamma_measured_over_eq12_sigma_vs_1")),
-                    pm(fr.and_then(|r| ve(f, r, "d_rs_fit"))),
-                )?;
-            }
-        }
-    }
-    // where the mean field misses
-    table_head(
-        &mut s,
-        "Where the mean field misses (all β; θ/T_R and T_R/T_S against the predicted cooling state, Γ̃ against Eq. (12) at the measured ratios; largest |deviation| over β with its σ, and how many of the rows lie beyond 3σ):",
-        &[
-            "ξ",
-            "α",
-            "θ/T_R − predicted",
-            "rows > 3σ",
-            "T_R/T_S − predicted",
-            "rows > 3σ",
-            "Γ̃ meas./Eq. (12) − 1",
-            "rows > 3σ",
-        ],
-    )?;
-    for &a in &alphas {
-        for &xi in &xis {
-            let rows: Vec<usize> = (0..p.rows.len())
-                .filter(|&i| num(p, i, "xi") == Some(xi) && num(p, i, "alpha") == Some(a))
-                .collect();
-            let worst = |dev: &dyn Fn(usize) -> Option<f64>, sig: &str| -> (String, String) {
-                let vals: Vec<(f64, f64)> = rows
-                    .iter()
-                    .filter_map(|&i| Some((dev(i)?, num(p, i, sig)?)))
-                    .collect();
-                if vals.is_empty() {
-                    return ("—".into(), "—".into());
-                }
-                let w = vals.iter().copied().fold((0.0, 0.0), |m: (f64, f64), v| {
-                    if v.0.abs() > m.0.abs() { v } else { m }
-                });
-                let beyond = vals.iter().filter(|v| v.1.abs() > 3.0).count();
-                (
-                    format!("{} ({:+.1}σ)", pct(w.0), w.1),
-                    format!("{beyond} of {}", vals.len()),
-                )
-            };
-            let rel = |k: &'static str| {
-                move |i: usize| Some(num(p, i, k)? / num(p, i, &format!("{k}_predicted"))? - 1.0)
-            };
-            let th = worst(&rel("theta_over_t_r"), "theta_over_t_r_sigma_vs_predicted");
-            let tr = worst(&rel("t_r_over_t_s"), "t_r_over_t_s_sigma_vs_predicted");
-            let g = worst(
-                &|i| Some(num(p, i, "gamma_measured_over_eq12")? - 1.0),
-                "gamma_measured_over_eq12_sigma_vs_1",
-            );
-            writeln!(
-                s,
-                "| {xi} | {a} | {} | {} | {} | {} | {} | {} |",
-                th.0, th.1, tr.0, tr.1, g.0, g.1
-            )?;
-        }
-    }
+    sweep_summary(&mut s, &main)?;
     // finite size
     if let Some(fs) = &fsize {
         let q = &fs.plateaus;
@@ -378,16 +247,24 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     // soft engines
     for soft in &softs {
         let q = &soft.plateaus;
+        let dir = Path::new(&soft.dir)
+            .strip_prefix(tables.parent().unwrap_or(Path::new("")))
+            .unwrap_or(Path::new(&soft.dir))
+            .display()
+            .to_string();
+        if distinct(q, "beta").len() > 1 {
+            // a grid over β (the paper's): its summary, not a row per scene
+            writeln!(
+                s,
+                "\nGrid: {} (`{dir}`), every scene in `{dir}/plateaus.csv`:\n",
+                soft.describe()
+            )?;
+            sweep_summary(&mut s, soft)?;
+            continue;
+        }
         table_head(
             &mut s,
-            &format!(
-                "Also: {} (`{}`):",
-                soft.describe(),
-                Path::new(&soft.dir)
-                    .strip_prefix(tables.parent().unwrap_or(Path::new("")))
-                    .unwrap_or(Path::new(&soft.dir))
-                    .display()
-            ),
+            &format!("Also: {} (`{dir}`):", soft.describe()),
             &[
                 "ξ",
                 "β",
@@ -464,6 +341,146 @@ pub fn results_markdown(tables: &Path) -> Result<String> {
     }
     writeln!(s, "\n{END}")?;
     Ok(s)
+}
+
+/// The summary of one sweep: the D_RS fit against mean field per ξ (a column per α), the
+/// cooling state and the parameter-free test against β at the shortest rods, and where the
+/// mean field misses (largest deviation over β per ξ and α, rows beyond 3σ).
+fn sweep_summary(s: &mut String, set: &TableSet) -> Result<()> {
+    let p = &set.plateaus;
+    let alphas = distinct(p, "alpha");
+    let xis = distinct(p, "xi");
+    let betas = distinct(p, "beta");
+    // D_RS
+    let f = &set.fits;
+    write!(s, "| ξ |")?;
+    for a in &alphas {
+        write!(s, " D_RS fit, α = {a} [d²] | vs mean field |")?;
+    }
+    writeln!(s, " D_RS mean field [d²] | D_RR [d²] |")?;
+    writeln!(s, "|---|{}---|---|", "---|---|".repeat(alphas.len()))?;
+    for &xi in &xis {
+        write!(s, "| {xi} |")?;
+        let mut exact = None;
+        let mut rr = None;
+        for &a in &alphas {
+            let r = find(f, xi, "all", a);
+            let v = r.and_then(|r| ve(f, r, "d_rs_fit"));
+            exact = exact.or(r.and_then(|r| num(f, r, "d_rs_exact")));
+            rr = rr.or(r.and_then(|r| num(f, r, "d_rr")));
+            let sig = r.and_then(|r| num(f, r, "d_rs_fit_sigma_vs_exact"));
+            let rel = v.zip(exact).map(|(v, e)| v.0 / e - 1.0);
+            write!(
+                s,
+                " {} | {}{} |",
+                pm(v),
+                rel.map_or(String::new(), pct),
+                sig.map_or(String::new(), |x| format!(" ({x:+.1}σ)"))
+            )?;
+        }
+        writeln!(
+            s,
+            " {} | {} |",
+            exact.map_or("—".into(), |x| format!("{x:.2}")),
+            rr.map_or("—".into(), |x| format!("{x:.2}"))
+        )?;
+    }
+    // β dependence at the shortest rods
+    if let Some(&x0) = xis.first() {
+        for &a in &alphas {
+            table_head(
+                s,
+                &format!(
+                    "Cooling state and parameter-free test at ξ = {x0}, α = {a} against β (predicted: `haff hcs`):"
+                ),
+                &[
+                    "β",
+                    "θ/T_R DEM",
+                    "predicted",
+                    "σ",
+                    "T_R/T_S DEM",
+                    "predicted",
+                    "σ",
+                    "Γ̃ meas./Eq. (12)",
+                    "σ from 1",
+                    "D_RS fit at this β [d²]",
+                ],
+            )?;
+            for &b in &betas {
+                let Some(r) = find(p, x0, &cell(Some(b)), a) else {
+                    continue;
+                };
+                let fr = find(f, x0, &cell(Some(b)), a);
+                writeln!(
+                    s,
+                    "| {b} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    pm(ve(p, r, "theta_over_t_r")),
+                    predicted(num(p, r, "theta_over_t_r_predicted")),
+                    sg(num(p, r, "theta_over_t_r_sigma_vs_predicted")),
+                    pm(ve(p, r, "t_r_over_t_s")),
+                    predicted(num(p, r, "t_r_over_t_s_predicted")),
+                    sg(num(p, r, "t_r_over_t_s_sigma_vs_predicted")),
+                    pm(ve(p, r, "gamma_measured_over_eq12")),
+                    sg(num(p, r, "gamma_measured_over_eq12_sigma_vs_1")),
+                    pm(fr.and_then(|r| ve(f, r, "d_rs_fit"))),
+                )?;
+            }
+        }
+    }
+    // where the mean field misses
+    table_head(
+        s,
+        "Where the mean field misses (all β; θ/T_R and T_R/T_S against the predicted cooling state, Γ̃ against Eq. (12) at the measured ratios; largest |deviation| over β with its σ, and how many of the rows lie beyond 3σ):",
+        &[
+            "ξ",
+            "α",
+            "θ/T_R − predicted",
+            "rows > 3σ",
+            "T_R/T_S − predicted",
+            "rows > 3σ",
+            "Γ̃ meas./Eq. (12) − 1",
+            "rows > 3σ",
+        ],
+    )?;
+    for &a in &alphas {
+        for &xi in &xis {
+            let rows: Vec<usize> = (0..p.rows.len())
+                .filter(|&i| num(p, i, "xi") == Some(xi) && num(p, i, "alpha") == Some(a))
+                .collect();
+            let worst = |dev: &dyn Fn(usize) -> Option<f64>, sig: &str| -> (String, String) {
+                let vals: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter_map(|&i| Some((dev(i)?, num(p, i, sig)?)))
+                    .collect();
+                if vals.is_empty() {
+                    return ("—".into(), "—".into());
+                }
+                let w = vals.iter().copied().fold((0.0, 0.0), |m: (f64, f64), v| {
+                    if v.0.abs() > m.0.abs() { v } else { m }
+                });
+                let beyond = vals.iter().filter(|v| v.1.abs() > 3.0).count();
+                (
+                    format!("{} ({:+.1}σ)", pct(w.0), w.1),
+                    format!("{beyond} of {}", vals.len()),
+                )
+            };
+            let rel = |k: &'static str| {
+                move |i: usize| Some(num(p, i, k)? / num(p, i, &format!("{k}_predicted"))? - 1.0)
+            };
+            let th = worst(&rel("theta_over_t_r"), "theta_over_t_r_sigma_vs_predicted");
+            let tr = worst(&rel("t_r_over_t_s"), "t_r_over_t_s_sigma_vs_predicted");
+            let g = worst(
+                &|i| Some(num(p, i, "gamma_measured_over_eq12")? - 1.0),
+                "gamma_measured_over_eq12_sigma_vs_1",
+            );
+            writeln!(
+                s,
+                "| {xi} | {a} | {} | {} | {} | {} | {} | {} |",
+                th.0, th.1, tr.0, tr.1, g.0, g.1
+            )?;
+        }
+    }
+    Ok(())
 }
 
 /// Replace the block between [`BEGIN`] and [`END`] of `doc` by `block` (which holds the

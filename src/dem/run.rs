@@ -25,7 +25,8 @@ pub const CHECKPOINT_WALL_S: f64 = 30.0;
 /// [`CHECKPOINT_MIN_S`] or below this many times the last one's own cost: writing a
 /// 1.2 MB checkpoint at each of ~190 outputs took a fifth of an N = 4096 event run, and a
 /// 10⁶-particle checkpoint takes seconds. So checkpoints cost at most ~1/20 of the run,
-/// and a kill (SIGKILL, power loss) loses at most [`CHECKPOINT_WALL_S`] of work.
+/// and a kill (SIGKILL, power loss) loses at most [`CHECKPOINT_WALL_S`] of work (or 20
+/// checkpoint-writes' worth, for a system so large that one takes more than 1.5 s).
 pub const CHECKPOINT_COST_RATIO: f64 = 20.0;
 /// At most one checkpoint per this many wall seconds at outputs.
 pub const CHECKPOINT_MIN_S: f64 = 1.0;
@@ -414,7 +415,8 @@ pub fn run_engine(
             write(&st, "running", backend, started.elapsed().as_secs_f64())?;
         }
         let since = last_ckpt.elapsed().as_secs_f64();
-        if since > CHECKPOINT_WALL_S || (wrote && since > CHECKPOINT_MIN_S.max(CHECKPOINT_COST_RATIO * ckpt_cost)) {
+        let budget = CHECKPOINT_COST_RATIO * ckpt_cost;
+        if since > CHECKPOINT_WALL_S.max(budget) || (wrote && since > CHECKPOINT_MIN_S.max(budget)) {
             let t0 = std::time::Instant::now();
             save_checkpoint(backend, setup, &st)?;
             ckpt_cost = t0.elapsed().as_secs_f64();

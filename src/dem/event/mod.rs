@@ -37,8 +37,9 @@
 //! now (keeps the precision of the stored times) and every event is predicted afresh; so
 //! the cost per collision stays constant as the gas cools.
 //!
-//! **Inelastic collapse guard:** a collision of a pair that collided with each other less
-//! than [`QUICK_RECOLLISION`] `d/√(T_sim/m)` ago is counted as a quick re-collision
+//! **Inelastic collapse guard:** a re-collision of a pair less than [`QUICK_RECOLLISION`]
+//! `d/√(T_sim/m)` after its last one, or a collision less than [`QUICK_ANY_PARTNER`] of that
+//! after either particle's last one with anyone, is quick, made elastic and counted
 //! (reported in run.json); when more than [`COLLAPSE_MIN`] of them, and more than
 //! [`COLLAPSE_FRACTION`] of the collisions, happen within one advance the run stops with
 //! a clear error (the files are kept).
@@ -50,8 +51,10 @@
 //! # Determinism
 //! The event loop is serial (the engine is single-threaded by nature: each event depends
 //! on the previous one). Every choice is a function of the event times with ties broken by
-//! particle index (the queue, the earliest of a particle's candidates), never of the order
-//! of the cell lists, so a run restored from a checkpoint (the per-particle state, local
+//! slot index (the queue, the earliest of a particle's candidates), never of the order
+//! of the cell lists; large systems are relabelled in cell order at fixed event counts
+//! ([`REORDER_MIN_N`]), a function of the state alone, and the slot → particle map is part
+//! of the checkpoint. So a run restored from a checkpoint (the per-particle state, local
 //! times, counters and pending events, as IEEE bits) continues bitwise like the
 //! uninterrupted run, and the numbers do not depend on the rayon thread count.
 
@@ -67,10 +70,14 @@ use predict::{PairOutcome, PredictStats, rod_pair, sphere_sphere};
 use queue::Tree;
 use serde::{Deserialize, Serialize};
 
-/// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick and
-/// is carried out elastically (Luding & McNamara's TC model, Granular Matter 1, 113
-/// (1998), whose window is the contact duration `t_c` of the corresponding soft
-/// particles): a rod's end pressed against another rod (or a sphere against a turning
+/// A re-collision of the same pair within this many `d/√(T_sim/m)` counts as quick and is
+/// carried out elastically (Luding & McNamara's TC model, Granular Matter 1, 113 (1998),
+/// whose window is the contact duration `t_c` of the corresponding soft particles), and so
+/// does a collision within [`QUICK_ANY_PARTNER`] of this window of either particle's
+/// previous collision with anyone: a rod squeezed between a sphere and another rod
+/// alternated its two partners at ever shorter intervals (2·10⁶ collisions of the one
+/// rod, a stall with an overlap of 10⁻⁹ d at ξ = 3, N = 4096), which a same-pair rule
+/// never made elastic. A rod's end pressed against another rod (or a sphere against a turning
 /// rod) bounces with ever shorter intervals into a finite-time collapse, where the soft
 /// model has one enduring contact. The soft engine's contact lasts `t_c ≈ π δ/v ≈ 3·10⁻²`
 /// at its designed overlap `δ = 10⁻² d` and thermal speeds; the window is a thirtieth of
@@ -79,8 +86,14 @@ use serde::{Deserialize, Serialize};
 /// enduring contact takes (about its duration over the window): at `10⁻⁵` a rod resting
 /// on another rod took up to 10⁵ bounces at ξ = 4 and tripped the collapse guard; at
 /// `10⁻³` it takes hundreds. The mean free time is `O(10)` in these units, so genuine
-/// binary collisions are not touched; the number of quick re-collisions is reported.
+/// binary collisions are hardly touched; the number of quick collisions is reported.
 pub const QUICK_RECOLLISION: f64 = 1e-3;
+/// A collision within this fraction of [`QUICK_RECOLLISION`] of either particle's last
+/// collision with any partner is quick too. Not the whole window: at η = 0.05 making every
+/// collision within `10⁻³` of either particle's previous one elastic slowed the Haff
+/// cooling of hard spheres by 0.3 % (correlated re-collisions with a third particle are
+/// that frequent); the multi-partner chatter that needs this rule had intervals of 10⁻¹¹.
+pub const QUICK_ANY_PARTNER: f64 = 0.1;
 /// Quick re-collisions within one advance before the collapse guard may stop the run.
 pub const COLLAPSE_MIN: u64 = 10_000;
 /// Fraction of the events of one advance that quick re-collisions must exceed to stop: the
@@ -108,6 +121,14 @@ pub const OVERLAP_STOP: f64 = 1e-9;
 pub const ENERGY_GROWTH_STOP: f64 = 1e-12;
 
 const NONE: u32 = u32::MAX;
+
+/// Systems at least this large are relabelled in cell order (a Morton curve over the
+/// cells) every [`REORDER_EVERY_PER_PARTICLE`]·N events: the particles a prediction reads
+/// are then neighbours in memory too. Below it the arrays fit in the caches anyway.
+pub const REORDER_MIN_N: usize = 16_384;
+/// Events per particle between two relabellings (each costs O(N log N), about as much
+/// as a tenth of an event per particle).
+pub const REORDER_EVERY_PER_PARTICLE: u64 = 2;
 
 /// What a particle's pending event is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -153,7 +174,7 @@ pub struct EventStats {
     pub rechecks: u64,
     /// Predicted contacts found receding when processed (nothing done).
     pub null_collisions: u64,
-    /// Re-collisions of the same pair within `QUICK_RECOLLISION`.
+    /// Quick collisions (TC rule, [`QUICK_RECOLLISION`], [`QUICK_ANY_PARTNER`]).
     pub quick_recollisions: u64,
     /// Velocity rescalings (all events predicted afresh).
     pub rescales: u64,
@@ -239,6 +260,12 @@ pub struct EventCheckpoint {
     pub pending: Vec<(u64, Kind, u32, u64)>,
     /// Last partner and time (bits) of each particle.
     pub last: Vec<(u32, u64)>,
+    /// The particle (index in the run's state) held in each slot of these arrays: the
+    /// engine relabels large systems in cell order ([`REORDER_MIN_N`]); empty means the
+    /// identity (never relabelled; also how checkpoints before relabelling read, and
+    /// what keeps their checksums valid).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub order: Vec<u32>,
     /// The engine's clock (bits).
     pub now: u64,
     /// Quick re-collision window (bits).
@@ -286,6 +313,23 @@ impl EventCheckpoint {
                 "its per-particle event arrays have lengths {lens:?}, the run has {n} particles"
             ));
         }
+        if !self.order.is_empty() {
+            let mut seen = vec![false; n];
+            for (slot, &id) in self.order.iter().enumerate() {
+                let id = id as usize;
+                // a slot holds a particle of its own kind (spheres first)
+                if self.order.len() != n
+                    || id >= n
+                    || seen[id]
+                    || (slot < n_spheres) != (id < n_spheres)
+                {
+                    return Err(format!(
+                        "its particle order is not a permutation of the {n} particles keeping spheres and rods apart"
+                    ));
+                }
+                seen[id] = true;
+            }
+        }
         let now = f64::from_bits(self.now);
         if !(now.is_finite() && now >= 0.0) {
             return Err(format!("its clock {now:e} is not a finite time >= 0"));
@@ -320,6 +364,8 @@ pub struct EventEngine {
     count: Vec<u64>,
     ev: Vec<Pending>,
     last: Vec<(u32, f64)>,
+    /// the run's index of the particle in each slot (see [`REORDER_MIN_N`])
+    id: Vec<u32>,
     grid: Grid,
     tree: Tree,
     now: f64,
@@ -452,6 +498,7 @@ impl EventEngine {
             count,
             ev: vec![NOTHING; n],
             last,
+            id: (0..n as u32).collect(),
             grid,
             tree: Tree::new(&vec![f64::INFINITY; n]),
             now,
@@ -517,6 +564,14 @@ impl EventEngine {
             })
             .collect();
         e.tree = Tree::new(&times);
+        if !c.order.is_empty() {
+            if c.order.len() != n {
+                return Err(HaffError::Checkpoint {
+                    problem: "corrupt event checkpoint: array lengths differ",
+                });
+            }
+            e.id = c.order.clone();
+        }
         Ok(e)
     }
 
@@ -537,6 +592,11 @@ impl EventEngine {
                 .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
                 .collect(),
             last: self.last.iter().map(|&(k, t)| (k, t.to_bits())).collect(),
+            order: if self.id.iter().enumerate().all(|(i, &k)| k as usize == i) {
+                Vec::new()
+            } else {
+                self.id.clone()
+            },
             now: self.now.to_bits(),
             quick_dt: self.quick_dt.to_bits(),
             stats: self.stats,
@@ -828,7 +888,13 @@ impl EventEngine {
                 self.sync(j, t);
                 let (mut bi, mut bj) = (self.body_at(i, t), self.body_at(j, t));
                 let g = geometry(&bi, &bj, self.p.box_len);
-                let quick = self.last[i].0 == j as u32 && t - self.last[i].1 < self.quick_dt;
+                // TC rule: elastic when the pair collided less than t_c ago, or either
+                // particle collided with anyone less than QUICK_ANY_PARTNER t_c ago (a rod
+                // chattering between two partners alternates them)
+                let any = QUICK_ANY_PARTNER * self.quick_dt;
+                let quick = (self.last[i].0 == j as u32 && t - self.last[i].1 < self.quick_dt)
+                    || t - self.last[i].1 < any
+                    || t - self.last[j].1 < any;
                 let alpha = if quick { 1.0 } else { self.p.alpha };
                 match collision_impulse(&mut bi, &mut bj, &g, self.inv_i, alpha) {
                     Some(_) => {
@@ -876,8 +942,73 @@ impl EventEngine {
             }
             self.now = t;
             self.process(i);
+            let n = self.x.len();
+            if n >= REORDER_MIN_N
+                && self.stats.events % (REORDER_EVERY_PER_PARTICLE * n as u64) == 0
+            {
+                self.reorder();
+            }
         }
         false
+    }
+
+    /// Relabel the particles in cell order (a Morton curve over the cell coordinates,
+    /// spheres and rods apart, ties by the current slot): every per-particle array, the
+    /// partners named in pending events and in `last`, the cell lists and the queue. The
+    /// dynamics is unchanged; only which slot holds which particle. A function of the
+    /// state alone, so a resumed run relabels at the same events as the uninterrupted one.
+    fn reorder(&mut self) {
+        fn spread(mut v: u64) -> u64 {
+            // 21 bits to every third bit of 63
+            v &= 0x1f_ffff;
+            v = (v | v << 32) & 0x1f00000000ffff;
+            v = (v | v << 16) & 0x1f0000ff0000ff;
+            v = (v | v << 8) & 0x100f00f00f00f00f;
+            v = (v | v << 4) & 0x10c30c30c30c30c3;
+            (v | v << 2) & 0x1249249249249249
+        }
+        let key = |c: [u32; 3]| {
+            spread(c[0] as u64) << 2 | spread(c[1] as u64) << 1 | spread(c[2] as u64)
+        };
+        let (n, ns) = (self.x.len(), self.ns);
+        let mut perm: Vec<usize> = (0..n).collect();
+        perm[..ns].sort_by_key(|&i| (key(self.grid.cell[i]), i));
+        perm[ns..].sort_by_key(|&i| (key(self.grid.cell[i]), i));
+        let mut inv = vec![0u32; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old] = new as u32;
+        }
+        let map = |k: u32| if k == NONE { NONE } else { inv[k as usize] };
+        fn take<T: Copy>(a: &[T], perm: &[usize]) -> Vec<T> {
+            perm.iter().map(|&o| a[o]).collect()
+        }
+        self.x = take(&self.x, &perm);
+        self.v = take(&self.v, &perm);
+        self.tl = take(&self.tl, &perm);
+        self.count = take(&self.count, &perm);
+        self.id = take(&self.id, &perm);
+        self.grid.cell = take(&self.grid.cell, &perm);
+        let rods: Vec<usize> = perm[ns..].iter().map(|&o| o - ns).collect();
+        self.u = take(&self.u, &rods);
+        self.w = take(&self.w, &rods);
+        self.ev = perm
+            .iter()
+            .map(|&o| {
+                let mut e = self.ev[o];
+                e.partner = map(e.partner);
+                e
+            })
+            .collect();
+        self.last = perm
+            .iter()
+            .map(|&o| (map(self.last[o].0), self.last[o].1))
+            .collect();
+        self.grid.head.fill(NONE);
+        for i in (0..n).rev() {
+            self.grid.insert(i);
+        }
+        let times: Vec<f64> = self.ev.iter().map(|e| e.t).collect();
+        self.tree = Tree::new(&times);
     }
 
     /// Raw sums (simulated units) at the current time.
@@ -905,19 +1036,23 @@ impl EventEngine {
 
     /// The particle state at the current time (free flight from the local times).
     pub fn current_state(&self) -> State {
-        let n = self.x.len();
+        let (n, ns) = (self.x.len(), self.ns);
         let mut st = State {
-            n_spheres: self.ns,
-            pos: Vec::with_capacity(n),
-            vel: self.v.clone(),
-            axis: Vec::with_capacity(n - self.ns),
-            omega: self.w.clone(),
+            n_spheres: ns,
+            pos: vec![[0.0; 3]; n],
+            vel: vec![[0.0; 3]; n],
+            axis: vec![[0.0; 3]; n - ns],
+            omega: vec![[0.0; 3]; n - ns],
         };
+        // slot i holds the run's particle id[i]
         for i in 0..n {
             let b = self.body_at(i, self.now);
-            st.pos.push(b.x);
-            if i >= self.ns {
-                st.axis.push(b.u);
+            let k = self.id[i] as usize;
+            st.pos[k] = b.x;
+            st.vel[k] = self.v[i];
+            if i >= ns {
+                st.axis[k - ns] = b.u;
+                st.omega[k - ns] = self.w[i - ns];
             }
         }
         st
@@ -1070,7 +1205,7 @@ impl Engine for EventEngine {
             && self.chunk_quick as f64 > COLLAPSE_FRACTION * self.chunk_events as f64
         {
             return Err(format!(
-                "inelastic collapse: {} of the last {} events were re-collisions of the same pair within {:.1e} d sqrt(m/T_sim); raise alpha or lower eta",
+                "inelastic collapse: {} of the last {} events were quick collisions (the same pair within {:.1e} d sqrt(m/T_sim)); raise alpha or lower eta",
                 self.chunk_quick, self.chunk_events, self.quick_dt
             ));
         }
@@ -1088,7 +1223,7 @@ impl Engine for EventEngine {
             "health": {
                 "energy_check": format!("stop if T grows by more than {ENERGY_GROWTH_STOP:e} relative per check at alpha < 1, or changes by more than {ELASTIC_DRIFT_STOP:e} relative per check at alpha = 1"),
                 "overlap_check": format!("stop if two particles overlap by more than {OVERLAP_STOP:e} d at a check (after every advance)"),
-                "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim) is quick and elastic (TC model); stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the events of one advance are quick"),
+                "collapse_guard": format!("a re-collision of the same pair within {QUICK_RECOLLISION:e} d sqrt(m/T_sim), or of either particle with anyone within {:e} d sqrt(m/T_sim), is quick and elastic (TC model); stop when more than {COLLAPSE_MIN} and more than {COLLAPSE_FRACTION} of the events of one advance are quick", QUICK_RECOLLISION * QUICK_ANY_PARTNER),
                 "quick_recollisions": self.stats.quick_recollisions,
             },
             "engine_work": self.stats,
@@ -1100,5 +1235,62 @@ impl Engine for EventEngine {
     }
     fn checkpoint(&mut self) -> Result<EngineCheckpoint> {
         Ok(EngineCheckpoint::Event(Box::new(self.checkpoint_data())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::init::initial_state;
+    use crate::dem::scene::{EngineChoice, Scene};
+
+    /// Relabelling moves particles between slots and nothing else: the state in the run's
+    /// order, every pending event (its time, kind and partner, by particle), the last
+    /// partners, the next event of the queue.
+    #[test]
+    fn reorder_is_a_pure_relabelling() {
+        let sc = Scene {
+            n: 2000,
+            beta: 0.5,
+            xi: 2.0,
+            alpha: 0.9,
+            eta: 0.02,
+            seed: 5,
+            until_time: Some(1.0),
+            engine: EngineChoice::Event,
+            ..Scene::default()
+        };
+        let m = sc.model().unwrap();
+        let st = initial_state(&sc, &m).unwrap();
+        let mut e = EventEngine::new(&m.particles(), &st).unwrap();
+        e.run_until(f64::INFINITY, 20_000);
+        let (s0, c0, first0) = (e.current_state(), e.checkpoint_data(), e.tree.first().1);
+        assert!(c0.order.iter().enumerate().all(|(i, &k)| k as usize == i));
+        e.reorder();
+        let (s1, c1) = (e.current_state(), e.checkpoint_data());
+        let moved = c1.order.iter().enumerate().filter(|&(i, &k)| k as usize != i).count();
+        assert!(moved > 1000, "only {moved} of 2000 particles changed slot");
+        assert_eq!(s0, s1, "the state in the run's order changed");
+        assert_eq!(first0, e.tree.first().1, "the next event time changed");
+        let id = |slot: u32| if slot == NONE { NONE } else { c1.order[slot as usize] };
+        for (slot, &k) in c1.order.iter().enumerate() {
+            let (old, new) = (&c0.pending[k as usize], &c1.pending[slot]);
+            assert_eq!((old.0, old.1, old.3), (new.0, new.1, new.3), "particle {k}");
+            assert_eq!(old.2, id(new.2), "partner of particle {k}");
+            assert_eq!(c0.last[k as usize], (id(c1.last[slot].0), c1.last[slot].1));
+            assert_eq!(c0.counter[k as usize], c1.counter[slot]);
+            assert_eq!(c0.cell[k as usize], c1.cell[slot]);
+        }
+        // the cell lists hold every slot once, in its cell
+        let mut seen = vec![0u32; 2000];
+        for (cell, &h) in e.grid.head.iter().enumerate() {
+            let mut k = h;
+            while k != NONE {
+                assert_eq!(e.grid.index(e.grid.cell[k as usize]), cell);
+                seen[k as usize] += 1;
+                k = e.grid.next[k as usize];
+            }
+        }
+        assert!(seen.iter().all(|&c| c == 1));
     }
 }
