@@ -1,5 +1,6 @@
 """The calculator: Gamma~ of Eq. (12), D_RR, D_RS, Gamma~_o of Eq. (15), the predicted
-homogeneous cooling state and the mean-field evolution (THEORY.md sections 5, 8).
+homogeneous cooling state and the mean-field evolution (theory notes: cooling.md and
+partial_rates.md under src/theory/notes/).
 
 Every function calls the Rust library through ``haff._haff``; the numbers equal those of
 ``haff gamma --json``, ``haff hcs --json`` and ``haff evolve`` to the last digit.
@@ -179,7 +180,7 @@ def gamma_o(xi: ArrayLike, beta: ArrayLike, **options: Unpack[Options]) -> Estim
 
 @dataclasses.dataclass(frozen=True)
 class CoolingState:
-    """The predicted homogeneous cooling state (THEORY.md section 8), the fields of
+    """The predicted homogeneous cooling state (theory notes, partial_rates.md), the fields of
     ``haff hcs --json``. Ratios are dimensionless; ``zeta`` (``= -d ln T/dt``) and the
     relaxation rates are per ``n d^2 sqrt(T/m)``; ``gamma_tilde`` (Eq. 12 at the
     predicted ratios) and ``gamma_tilde_o`` (Eq. 15) are in ``d^2``. Every ``*_err`` is

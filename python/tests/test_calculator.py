@@ -104,7 +104,7 @@ def test_same_numbers_whatever_the_thread_count():
 
 
 def test_hard_sphere_limit():
-    # beta = 0: Gamma~ = 4 sqrt(pi)/3^{3/2} d^2 exactly (THEORY.md section 5), within the
+    # beta = 0: Gamma~ = 4 sqrt(pi)/3^{3/2} d^2 exactly (theory notes, src/theory/notes/cooling.md), within the
     # quadrature error estimate plus 4 ulp of round-off
     exact = 4.0 * math.sqrt(math.pi) / 3.0**1.5
     g = haff.gamma_tilde(np.array([1.0, 2.0, 5.0]), 0.0, 1.0, 1.3, 0.2)
