@@ -154,8 +154,15 @@ fn resume_is_bitwise_across_relabellings() {
     };
     // interrupted at t = 20 of 40 (the 14th output), after some ten relabellings
     let order = resume_check(&sc, 14);
-    let moved = order.iter().enumerate().filter(|&(i, &k)| k as usize != i).count();
-    assert!(moved as u64 > sc.n / 2, "only {moved} particles were relabelled");
+    let moved = order
+        .iter()
+        .enumerate()
+        .filter(|&(i, &k)| k as usize != i)
+        .count();
+    assert!(
+        moved as u64 > sc.n / 2,
+        "only {moved} particles were relabelled"
+    );
 }
 
 /// Same seed, same rows; a run interrupted after a few progress reports and resumed from

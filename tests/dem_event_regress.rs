@@ -92,7 +92,11 @@ fn a_collision_soon_after_one_with_another_partner_is_elastic() {
     let mut vel = vec![[1.0, 0.0, 0.0], [0.0; 3], [-1.0, 0.0, 0.0]];
     for k in 0..24 {
         let (a, b, c) = (k % 4, (k / 4) % 4, k / 16);
-        pos.push([1.0 + 6.0 * a as f64, 1.0 + 6.0 * b as f64, 1.0 + 6.0 * c as f64]);
+        pos.push([
+            1.0 + 6.0 * a as f64,
+            1.0 + 6.0 * b as f64,
+            1.0 + 6.0 * c as f64,
+        ]);
         vel.push([0.0; 3]);
     }
     let st = State {
@@ -108,7 +112,10 @@ fn a_collision_soon_after_one_with_another_partner_is_elastic() {
     assert!(e.run_until(1.005e-5, 1000));
     assert_eq!(e.stats().collisions, 1);
     let e1 = energy(&e);
-    assert!((e1 - (2.0 - 0.5 * (1.0 - 0.81))).abs() < 1e-12, "energy {e1}");
+    assert!(
+        (e1 - (2.0 - 0.5 * (1.0 - 0.81))).abs() < 1e-12,
+        "energy {e1}"
+    );
     // the second (B–C at t = 1.01e-5) follows B's first by 1e-7, within the window
     // QUICK_RECOLLISION · QUICK_ANY_PARTNER / √T_sim ≈ 3.7e-6 (T_sim = 2/27): elastic
     assert!(e.run_until(1.0105e-5, 1000));

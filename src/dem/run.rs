@@ -416,7 +416,8 @@ pub fn run_engine(
         }
         let since = last_ckpt.elapsed().as_secs_f64();
         let budget = CHECKPOINT_COST_RATIO * ckpt_cost;
-        if since > CHECKPOINT_WALL_S.max(budget) || (wrote && since > CHECKPOINT_MIN_S.max(budget)) {
+        if since > CHECKPOINT_WALL_S.max(budget) || (wrote && since > CHECKPOINT_MIN_S.max(budget))
+        {
             let t0 = std::time::Instant::now();
             save_checkpoint(backend, setup, &st)?;
             ckpt_cost = t0.elapsed().as_secs_f64();

@@ -219,6 +219,14 @@ impl Grid {
             self.prev[n as usize] = p;
         }
     }
+    /// Empty every list and insert all particles in descending order, so that each list
+    /// runs in ascending index order.
+    fn rebuild(&mut self) {
+        self.head.fill(NONE);
+        for i in (0..self.cell.len()).rev() {
+            self.insert(i);
+        }
+    }
     /// The 27 cells around `c` (distinct: `nc ≥ 3`).
     fn around(&self, c: [u32; 3]) -> [usize; 27] {
         let nc = self.nc as u32;
@@ -478,10 +486,7 @@ impl EventEngine {
             prev: vec![NONE; n],
             cell: cells,
         };
-        // insert in descending order so each list runs in ascending index order
-        for i in (0..n).rev() {
-            grid.insert(i);
-        }
+        grid.rebuild();
         EventEngine {
             p: *p,
             ns,
@@ -967,9 +972,8 @@ impl EventEngine {
             v = (v | v << 4) & 0x10c30c30c30c30c3;
             (v | v << 2) & 0x1249249249249249
         }
-        let key = |c: [u32; 3]| {
-            spread(c[0] as u64) << 2 | spread(c[1] as u64) << 1 | spread(c[2] as u64)
-        };
+        let key =
+            |c: [u32; 3]| spread(c[0] as u64) << 2 | spread(c[1] as u64) << 1 | spread(c[2] as u64);
         let (n, ns) = (self.x.len(), self.ns);
         let mut perm: Vec<usize> = (0..n).collect();
         perm[..ns].sort_by_key(|&i| (key(self.grid.cell[i]), i));
@@ -1003,10 +1007,7 @@ impl EventEngine {
             .iter()
             .map(|&o| (map(self.last[o].0), self.last[o].1))
             .collect();
-        self.grid.head.fill(NONE);
-        for i in (0..n).rev() {
-            self.grid.insert(i);
-        }
+        self.grid.rebuild();
         let times: Vec<f64> = self.ev.iter().map(|e| e.t).collect();
         self.tree = Tree::new(&times);
     }
@@ -1268,11 +1269,22 @@ mod tests {
         assert!(c0.order.iter().enumerate().all(|(i, &k)| k as usize == i));
         e.reorder();
         let (s1, c1) = (e.current_state(), e.checkpoint_data());
-        let moved = c1.order.iter().enumerate().filter(|&(i, &k)| k as usize != i).count();
+        let moved = c1
+            .order
+            .iter()
+            .enumerate()
+            .filter(|&(i, &k)| k as usize != i)
+            .count();
         assert!(moved > 1000, "only {moved} of 2000 particles changed slot");
         assert_eq!(s0, s1, "the state in the run's order changed");
         assert_eq!(first0, e.tree.first().1, "the next event time changed");
-        let id = |slot: u32| if slot == NONE { NONE } else { c1.order[slot as usize] };
+        let id = |slot: u32| {
+            if slot == NONE {
+                NONE
+            } else {
+                c1.order[slot as usize]
+            }
+        };
         for (slot, &k) in c1.order.iter().enumerate() {
             let (old, new) = (&c0.pending[k as usize], &c1.pending[slot]);
             assert_eq!((old.0, old.1, old.3), (new.0, new.1, new.3), "particle {k}");
