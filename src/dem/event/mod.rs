@@ -227,6 +227,25 @@ impl Grid {
             self.insert(i);
         }
     }
+    /// The nine cells that enter the neighbourhood of a particle that has just crossed into
+    /// cell `c` along `axis` (upwards if `up`): the layer beyond `c` on that side.
+    fn layer(&self, c: [u32; 3], axis: usize, up: bool) -> [usize; 9] {
+        let nc = self.nc as u32;
+        let m = |a: u32, d: u32| (a + d + nc - 1) % nc;
+        let mut base = c;
+        base[axis] = m(c[axis], if up { 2 } else { 0 });
+        let (p, q) = ((axis + 1) % 3, (axis + 2) % 3);
+        let mut out = [0usize; 9];
+        for dp in 0..3 {
+            for dq in 0..3 {
+                let mut cc = base;
+                cc[p] = m(c[p], dp);
+                cc[q] = m(c[q], dq);
+                out[3 * dp as usize + dq as usize] = self.index(cc);
+            }
+        }
+        out
+    }
     /// The 27 cells around `c` (distinct: `nc ≥ 3`).
     fn around(&self, c: [u32; 3]) -> [usize; 27] {
         let nc = self.nc as u32;
@@ -268,6 +287,14 @@ pub struct EventCheckpoint {
     pub pending: Vec<(u64, Kind, u32, u64)>,
     /// Last partner and time (bits) of each particle.
     pub last: Vec<(u32, u64)>,
+    /// Candidate collision of each particle's searches since its last full prediction:
+    /// time (bits), kind, partner, partner's counter. Empty in checkpoints of engines
+    /// before these were kept: every event is then predicted afresh on restore.
+    #[serde(default)]
+    pub candidate: Vec<(u64, Kind, u32, u64)>,
+    /// Time (bits) up to which each particle's searches are complete (with `candidate`).
+    #[serde(default)]
+    pub cover: Vec<u64>,
     /// The particle (index in the run's state) held in each slot of these arrays: the
     /// engine relabels large systems in cell order ([`REORDER_MIN_N`]); empty means the
     /// identity (never relabelled; also how checkpoints before relabelling read, and
@@ -321,6 +348,19 @@ impl EventCheckpoint {
                 "its per-particle event arrays have lengths {lens:?}, the run has {n} particles"
             ));
         }
+        let searched = [self.candidate.len(), self.cover.len()];
+        if searched != [0, 0] && searched != [n, n] {
+            return Err(format!(
+                "its candidate and coverage arrays have lengths {searched:?}, the run has {n} particles"
+            ));
+        }
+        let partner_ok =
+            |&(_, kind, k, _): &(u64, Kind, u32, u64)| kind != Kind::Collision || (k as usize) < n;
+        if !self.pending.iter().all(partner_ok) || !self.candidate.iter().all(partner_ok) {
+            return Err(format!(
+                "a pending collision names a partner beyond the {n} particles"
+            ));
+        }
         if !self.order.is_empty() {
             let mut seen = vec![false; n];
             for (slot, &id) in self.order.iter().enumerate() {
@@ -371,6 +411,12 @@ pub struct EventEngine {
     tl: Vec<f64>,
     count: Vec<u64>,
     ev: Vec<Pending>,
+    /// the earliest collision found by the searches since the last full prediction
+    /// (`Collision` or `Nothing`); see [`EventEngine::predict`]
+    cand: Vec<Pending>,
+    /// the time up to which those searches are complete (every partner in the 27 cells
+    /// around the particle searched that far)
+    cover: Vec<f64>,
     last: Vec<(u32, f64)>,
     /// the run's index of the particle in each slot (see [`REORDER_MIN_N`])
     id: Vec<u32>,
@@ -383,6 +429,9 @@ pub struct EventEngine {
     chunk_quick: u64,
     chunk_collisions: u64,
     chunk_events: u64,
+    /// [`EventEngine::max_overlap`] at (events processed, clock bits): the health check
+    /// and the output row after one advance ask for the same scan
+    overlap_memo: Option<(u64, u64, f64)>,
 }
 
 use crate::dem::cpu::{from_bits as unbits3, to_bits as bits3};
@@ -502,6 +551,8 @@ impl EventEngine {
             tl,
             count,
             ev: vec![NOTHING; n],
+            cand: vec![NOTHING; n],
+            cover: vec![f64::NEG_INFINITY; n],
             last,
             id: (0..n as u32).collect(),
             grid,
@@ -512,6 +563,7 @@ impl EventEngine {
             chunk_quick: 0,
             chunk_collisions: 0,
             chunk_events: 0,
+            overlap_memo: None,
         }
     }
 
@@ -569,6 +621,23 @@ impl EventEngine {
             })
             .collect();
         e.tree = Tree::new(&times);
+        let unpack = |&(t, kind, partner, partner_count): &(u64, Kind, u32, u64)| Pending {
+            t: f64::from_bits(t),
+            kind,
+            partner,
+            partner_count,
+        };
+        if c.candidate.is_empty() && c.cover.is_empty() {
+            // written before candidates were kept: what its searches knew is lost
+            e.predict_all();
+        } else if c.candidate.len() != n || c.cover.len() != n {
+            return Err(HaffError::Checkpoint {
+                problem: "corrupt event checkpoint: array lengths differ",
+            });
+        } else {
+            e.cand = c.candidate.iter().map(unpack).collect();
+            e.cover = c.cover.iter().map(|&b| f64::from_bits(b)).collect();
+        }
         if !c.order.is_empty() {
             if c.order.len() != n {
                 return Err(HaffError::Checkpoint {
@@ -597,6 +666,12 @@ impl EventEngine {
                 .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
                 .collect(),
             last: self.last.iter().map(|&(k, t)| (k, t.to_bits())).collect(),
+            candidate: self
+                .cand
+                .iter()
+                .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
+                .collect(),
+            cover: self.cover.iter().map(|t| t.to_bits()).collect(),
             order: if self.id.iter().enumerate().all(|(i, &k)| k as usize == i) {
                 Vec::new()
             } else {
@@ -721,32 +796,76 @@ impl EventEngine {
         (self.tl[i] + best.0, best.1)
     }
 
-    /// Predict particle `i`'s next event from the current time and put it in the queue.
+    /// Predict particle `i`'s next event afresh from the current time and put it in the
+    /// queue: every partner in the 27 cells around it is searched (up to the earliest
+    /// contact found so far, at most [`MAX_HORIZON`] `d/√(T_sim/m)` ahead; not limited by
+    /// the particle's next cell crossing, so that the search stays valid after it).
     fn predict(&mut self, i: usize) {
-        let now = self.now;
+        self.cand[i] = NOTHING;
+        self.cover[i] = self.now + MAX_HORIZON / self.quick_window_speed();
+        let cells = self.grid.around(self.grid.cell[i]);
+        self.search(i, &cells);
+        self.schedule(i);
+    }
+
+    /// After a cell crossing of `i`: the cells it left behind drop out of its neighbourhood
+    /// and nine new ones come in. The earlier searches still hold for the 18 cells kept
+    /// (nothing in free flight changed: a partner that collided since has searched `i`
+    /// itself, one that moved in searched `i` on its own crossing), so only the nine new
+    /// cells are searched, up to the earliest contact and the coverage already known. A
+    /// candidate whose partner collided since is void, and with it what the earlier
+    /// searches knew of the partners behind it: then everything is searched afresh.
+    fn predict_after_crossing(&mut self, i: usize, axis: usize, up: bool) {
+        let c = self.cand[i];
+        let void = c.kind == Kind::Collision && self.count[c.partner as usize] != c.partner_count;
+        if void || self.cover[i] <= self.now {
+            self.predict(i);
+            return;
+        }
+        let cells = self.grid.layer(self.grid.cell[i], axis, up);
+        self.search(i, &cells);
+        self.schedule(i);
+    }
+
+    /// Queue particle `i`'s earliest event: its next cell crossing, its candidate
+    /// collision, or a re-check where its searches' coverage ends. Ties go to the crossing,
+    /// then the collision (a function of the times alone).
+    fn schedule(&mut self, i: usize) {
         let (tc, code) = self.crossing(i);
-        let cap = now + MAX_HORIZON / self.quick_window_speed();
-        let mut best = if tc <= cap {
+        let (c, cover) = (self.cand[i], self.cover[i]);
+        let best = if tc <= c.t && tc <= cover {
             Pending {
                 t: tc,
                 kind: Kind::Cross(code),
                 partner: NONE,
                 partner_count: 0,
             }
+        } else if c.t <= cover {
+            c
         } else {
             Pending {
-                t: cap,
+                t: cover,
                 kind: Kind::Recheck,
                 partner: NONE,
                 partner_count: 0,
             }
         };
+        self.ev[i] = best;
+        self.tree.set(i, best.t);
+    }
+
+    /// Search the partners of `i` in `cells` from the current time up to the earlier of its
+    /// candidate and its coverage, updating both (ties between contacts to the lower
+    /// partner index).
+    fn search(&mut self, i: usize, cells: &[usize]) {
+        let now = self.now;
+        let mut best = self.cand[i];
+        let mut cover = self.cover[i];
         let bi = self.body_at(i, now);
         let b = self.p.box_len;
         let (lp, lt) = self.last[i];
-        let cells = self.grid.around(self.grid.cell[i]);
         let mut st = self.stats.predict;
-        for &cell in &cells {
+        for &cell in cells {
             let mut k = self.grid.head[cell];
             while k != NONE {
                 let ku = k as usize;
@@ -758,7 +877,7 @@ impl EventEngine {
                 // rod's axis to `now` (a sine and a cosine) is then not needed
                 let xk = self.position_at(ku, now);
                 let r = min_image(bi.x, xk, b);
-                let horizon = best.t - now;
+                let horizon = best.t.min(cover) - now;
                 let rod_k = ku >= self.ns;
                 if bi.rod || rod_k {
                     let dv = [
@@ -809,24 +928,14 @@ impl EventEngine {
                             };
                         }
                     }
-                    PairOutcome::ClearUntil(tau) => {
-                        let t = now + tau;
-                        if t < best.t {
-                            best = Pending {
-                                t,
-                                kind: Kind::Recheck,
-                                partner: NONE,
-                                partner_count: 0,
-                            };
-                        }
-                    }
+                    PairOutcome::ClearUntil(tau) => cover = cover.min(now + tau),
                     PairOutcome::Clear => {}
                 }
             }
         }
         self.stats.predict = st;
-        self.ev[i] = best;
-        self.tree.set(i, best.t);
+        self.cand[i] = best;
+        self.cover[i] = cover;
     }
 
     /// `√(T_sim/m)` scale used for the horizon cap: the inverse of `quick_dt`'s factor.
@@ -879,7 +988,7 @@ impl EventEngine {
                 }
                 self.grid.cell[i] = c;
                 self.grid.insert(i);
-                self.predict(i);
+                self.predict_after_crossing(i, a, up);
             }
             Kind::Collision => {
                 let j = e.partner as usize;
@@ -995,14 +1104,18 @@ impl EventEngine {
         let rods: Vec<usize> = perm[ns..].iter().map(|&o| o - ns).collect();
         self.u = take(&self.u, &rods);
         self.w = take(&self.w, &rods);
-        self.ev = perm
-            .iter()
-            .map(|&o| {
-                let mut e = self.ev[o];
-                e.partner = map(e.partner);
-                e
-            })
-            .collect();
+        let remap = |a: &[Pending]| -> Vec<Pending> {
+            perm.iter()
+                .map(|&o| {
+                    let mut e = a[o];
+                    e.partner = map(e.partner);
+                    e
+                })
+                .collect()
+        };
+        self.ev = remap(&self.ev);
+        self.cand = remap(&self.cand);
+        self.cover = take(&self.cover, &perm);
         self.last = perm
             .iter()
             .map(|&o| (map(self.last[o].0), self.last[o].1))
@@ -1063,9 +1176,13 @@ impl EventEngine {
     /// units of `d`), from the cell lists.
     pub fn max_overlap(&self) -> f64 {
         let n = self.x.len();
-        let bodies: Vec<Body> = (0..n).map(|i| self.body_at(i, self.now)).collect();
+        let b = self.p.box_len;
+        // centres first: only pairs whose bounding spheres (radius R + L) overlap can
+        // touch, and they are few in a dilute gas (the full geometry only for those)
+        let x: Vec<[f64; 3]> = (0..n).map(|i| self.position_at(i, self.now)).collect();
         let mut worst: f64 = 0.0;
         for i in 0..n {
+            let reach_i = self.reach_of(i);
             for &cell in &self.grid.around(self.grid.cell[i]) {
                 let mut k = self.grid.head[cell];
                 while k != NONE {
@@ -1074,12 +1191,30 @@ impl EventEngine {
                     if ku <= i {
                         continue;
                     }
-                    let g = geometry(&bodies[i], &bodies[ku], self.p.box_len);
+                    let r = min_image(x[i], x[ku], b);
+                    let reach = reach_i + self.reach_of(ku);
+                    if dot(r, r) > reach * reach {
+                        continue;
+                    }
+                    let g = geometry(&self.body_at(i, self.now), &self.body_at(ku, self.now), b);
                     worst = worst.max(g.overlap);
                 }
             }
         }
         worst
+    }
+
+    /// [`EventEngine::max_overlap`], scanned once per state.
+    fn overlap_now(&mut self) -> f64 {
+        let key = (self.stats.events, self.now.to_bits());
+        match self.overlap_memo {
+            Some((e, t, o)) if (e, t) == key => o,
+            _ => {
+                let o = self.max_overlap();
+                self.overlap_memo = Some((key.0, key.1, o));
+                o
+            }
+        }
     }
 
     /// Multiply all velocities by `c` at the current time (all particles brought to now,
@@ -1184,7 +1319,7 @@ impl Engine for EventEngine {
             return Err("a kinetic energy or the momentum is not finite".into());
         }
         // hard particles never overlap: the cell-list scan (O(N)) after every advance
-        let overlap = self.max_overlap();
+        let overlap = self.overlap_now();
         if !(overlap <= OVERLAP_STOP) {
             return Err(format!(
                 "two hard particles overlap by {overlap:.3e} d (more than {OVERLAP_STOP:e} d): a collision was missed"
@@ -1214,7 +1349,7 @@ impl Engine for EventEngine {
         Ok(())
     }
     fn overlap_column(&mut self, _s: &Sums) -> f64 {
-        self.max_overlap() / self.d_min()
+        self.overlap_now() / self.d_min()
     }
     fn report(&self) -> serde_json::Map<String, serde_json::Value> {
         let v = serde_json::json!({

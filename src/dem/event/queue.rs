@@ -4,16 +4,36 @@
 //! going to the lower particle index, so the root is the next event and the order of
 //! events is a function of the event times alone (the same after a rebuild from a
 //! checkpoint). An update walks one leaf-to-root path: `O(log N)`.
+//!
+//! Each node stores its winner's time beside its index, so that the walk reads only the
+//! siblings on the path (the nodes near the root stay in cache, those near the leaf are
+//! next to it in memory), never the time of a winner looked up elsewhere: at N = 10⁶ the
+//! winners are scattered over 8 MB of times, one cache miss per level.
+
+/// One node: the winner's event time and index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Node {
+    t: f64,
+    i: u32,
+}
+
+/// The earlier of two nodes, ties to the lower index.
+#[inline(always)]
+fn winner(a: Node, b: Node) -> Node {
+    if b.t < a.t || (b.t == a.t && b.i < a.i) {
+        b
+    } else {
+        a
+    }
+}
 
 /// The tournament tree.
 #[derive(Debug, Clone)]
 pub struct Tree {
     /// Number of leaves rounded up to a power of two.
     size: usize,
-    /// Event time of each particle (`+∞` for none and for padding leaves).
-    time: Vec<f64>,
-    /// Winner (particle index) of each node; node 1 is the root, leaves at `size..2 size`.
-    node: Vec<u32>,
+    /// Node 1 is the root, leaves at `size..2 size` (time `+∞` for none and for padding).
+    node: Vec<Node>,
 }
 
 impl Tree {
@@ -21,41 +41,42 @@ impl Tree {
     pub fn new(times: &[f64]) -> Self {
         let n = times.len().max(1);
         let size = n.next_power_of_two();
-        let mut time = vec![f64::INFINITY; size];
-        time[..times.len()].copy_from_slice(times);
-        let mut node = vec![0u32; 2 * size];
+        let mut node = vec![
+            Node {
+                t: f64::INFINITY,
+                i: 0
+            };
+            2 * size
+        ];
         for i in 0..size {
-            node[size + i] = i as u32;
+            node[size + i] = Node {
+                t: times.get(i).copied().unwrap_or(f64::INFINITY),
+                i: i as u32,
+            };
         }
-        let mut t = Tree { size, time, node };
         for k in (1..size).rev() {
-            t.node[k] = t.winner(t.node[2 * k], t.node[2 * k + 1]);
+            node[k] = winner(node[2 * k], node[2 * k + 1]);
         }
-        t
-    }
-
-    #[inline(always)]
-    fn winner(&self, a: u32, b: u32) -> u32 {
-        let (ta, tb) = (self.time[a as usize], self.time[b as usize]);
-        if tb < ta || (tb == ta && b < a) { b } else { a }
+        Tree { size, node }
     }
 
     /// Set particle `i`'s event time.
     #[inline]
     pub fn set(&mut self, i: usize, t: f64) {
-        self.time[i] = t;
-        let mut k = (self.size + i) >> 1;
-        while k >= 1 {
-            self.node[k] = self.winner(self.node[2 * k], self.node[2 * k + 1]);
+        let mut k = self.size + i;
+        self.node[k].t = t;
+        while k > 1 {
+            let w = winner(self.node[k & !1], self.node[k | 1]);
             k >>= 1;
+            self.node[k] = w;
         }
     }
 
     /// The particle with the earliest event and its time.
     #[inline]
     pub fn first(&self) -> (usize, f64) {
-        let i = self.node[1] as usize;
-        (i, self.time[i])
+        let r = self.node[1];
+        (r.i as usize, r.t)
     }
 }
 
@@ -74,5 +95,28 @@ mod tests {
         t.set(4, f64::INFINITY);
         t.set(3, 9.0);
         assert_eq!(t.first(), (2, 2.0));
+    }
+
+    #[test]
+    fn updates_agree_with_a_rebuild_and_a_linear_scan() {
+        // random updates of a 37-leaf tree (not a power of two), with repeated times for
+        // ties: after each, the root equals both a fresh tree's root and the minimum by scan
+        let mut times = vec![f64::INFINITY; 37];
+        let mut t = Tree::new(&times);
+        let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..2000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let i = (s % 37) as usize;
+            let v = ((s >> 8) % 11) as f64;
+            times[i] = if v == 10.0 { f64::INFINITY } else { v };
+            t.set(i, times[i]);
+            let scan = (0..37)
+                .min_by(|&a, &b| times[a].partial_cmp(&times[b]).unwrap().then(a.cmp(&b)))
+                .unwrap();
+            assert_eq!(t.first(), Tree::new(&times).first());
+            assert_eq!(t.first(), (scan, times[scan]));
+        }
     }
 }
