@@ -23,11 +23,15 @@
 //! # Bookkeeping
 //! Per-particle local times (a particle's stored `x`, `u` are at its own time `t_i` and
 //! are only advanced when it takes part in an event); one pending event per particle
-//! (its earliest collision, or its next cell crossing, which is also the horizon of its
-//! searches); a complete binary tournament tree as the queue ([`queue`]); stale events
-//! dropped by per-particle collision counters; cells of side at least the largest contact
-//! reach (and at least `n^{-1/3}`, about one particle per cell in a dilute gas) with
-//! crossing events under periodic boundaries and the minimum image at prediction time.
+//! (the earliest of its next cell crossing, its candidate collision and the end of its
+//! searches' coverage); a complete binary tournament tree as the queue ([`queue`]); stale
+//! events dropped by per-particle collision counters; cells of side at least the largest
+//! contact reach (and at least `0.6 n^{-1/3}`, a fifth of a particle per cell in a dilute
+//! gas) with crossing events under periodic boundaries and the minimum image at
+//! prediction time. A full search (after a collision, a stale event or a re-check) looks
+//! at the 27 cells around the particle beyond its next crossing; a crossing then searches
+//! only the nine cells it brings in and keeps the candidate and coverage of the others
+//! (most events are crossings: about 20 per collision in a dilute gas).
 //! The dynamic cell lists are this engine's own (linked lists updated at each crossing):
 //! the soft engine's cell lists are rebuilt in bulk once per epoch (a counting sort of
 //! all particles) and do not fit an engine that moves one particle at a time.
@@ -1379,6 +1383,66 @@ mod tests {
     use super::*;
     use crate::dem::init::initial_state;
     use crate::dem::scene::{EngineChoice, Scene};
+
+    /// After a cell crossing only the nine new cells are searched. Then no collision in
+    /// reach may be left unscheduled: the earliest one a full search of the 27 cells finds
+    /// must be no later than the particle's event or its partner's (a partner that collided
+    /// since the particle's last full search has searched the pair itself and holds it, or
+    /// something earlier). And a candidate kept from before the crossing must still be a
+    /// contact: no collision may turn out null. Spheres and rods at η = 0.05, so that
+    /// searches see several partners; it fails if the crossing searches the wrong layer.
+    #[test]
+    fn a_crossing_search_leaves_no_collision_unscheduled() {
+        for (beta, seed) in [(0.0, 3), (0.5, 4)] {
+            let sc = Scene {
+                n: 1500,
+                beta,
+                xi: 3.0,
+                eta: 0.05,
+                seed,
+                until_time: Some(1.0),
+                engine: EngineChoice::Event,
+                ..Scene::default()
+            };
+            let m = sc.model().unwrap();
+            let st = initial_state(&sc, &m).unwrap();
+            let mut e = EventEngine::new(&m.particles(), &st).unwrap();
+            let (mut crossings, mut held_by_partner) = (0, 0);
+            for _ in 0..40_000 {
+                let (i, t) = e.tree.first();
+                e.now = t;
+                let kind = e.ev[i].kind;
+                e.process(i);
+                if !matches!(kind, Kind::Cross(_)) || e.cover[i] <= t {
+                    continue; // a full search was made anyway
+                }
+                crossings += 1;
+                let mut full = e.clone();
+                full.predict(i);
+                let f = full.ev[i];
+                if f.kind != Kind::Collision {
+                    continue;
+                }
+                // round-off of a contact time computed from another instant's state
+                let tol = 1e-9 * (1.0 + f.t.abs());
+                let k = f.partner as usize;
+                let first = e.ev[i].t.min(e.ev[k].t);
+                assert!(
+                    first <= f.t + tol,
+                    "beta {beta}: collision of {i} and {k} at {} unscheduled ({:?}, {:?})",
+                    f.t,
+                    e.ev[i],
+                    e.ev[k]
+                );
+                if e.ev[i].t > f.t + tol {
+                    held_by_partner += 1;
+                }
+            }
+            assert_eq!(e.stats.null_collisions, 0, "beta {beta}");
+            assert!(crossings > 10_000, "beta {beta}: {crossings} crossings");
+            eprintln!("beta {beta}: {crossings} crossings, {held_by_partner} held by the partner");
+        }
+    }
 
     /// Relabelling moves particles between slots and nothing else: the state in the run's
     /// order, every pending event (its time, kind and partner, by particle), the last
