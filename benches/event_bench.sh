@@ -6,7 +6,8 @@
 #               second is the first continued: same seed, deterministic), the rates are the
 #               differences (T1 .. T2) so set-up and warm-up drop out;
 #   cooling     N = 4096, beta = 0.5, xi = 3, alpha = 0.9, eta = 0.007 to T/T(0) = 0.3, 0.1,
-#               0.03, 0.01: wall time per collision in each interval (flat?);
+#               0.03, 0.01: wall time per collision in each interval (flat?), set-up (a run
+#               to t = 1e-3) subtracted from the first;
 #   big         N = $BIG particles, rod fraction $BIG_BETA (default 0: spheres), to
 #               T/T(0) = $BIG_T with /usr/bin/time -v (wall, peak RSS, homogeneity at the end).
 # alpha = 0.9, eta = 0.007 throughout; quick re-collisions (TC rule) are counted apart.
@@ -57,7 +58,7 @@ a = [float(x) for x in sys.argv[5:11]]
 b = [float(x) for x in sys.argv[11:17]]
 load = sys.argv[17]
 ev, co, qu, wall, user = (b[i] - a[i] for i in range(5))
-rss = f"{b[5]:.0f}" if a[0] == 0 else ""
+rss = f"{b[5]:.0f}" if a[0] == 0 or interval.startswith("T/T0=1..") else ""
 print(f"{case},{n},{beta},{interval},{ev:.0f},{co:.0f},{qu:.0f},{qu/co:.3f},{wall:.2f},{user:.2f},"
       f"{ev/wall:.4g},{co/wall:.4g},{ev/user:.4g},{co/user:.4g},{1e6*user/co:.3g},{rss},{load}")
 PY
@@ -77,7 +78,9 @@ for what in ${@:-throughput cooling big}; do
       done
     done ;;
   cooling)
-    prev="0 0 0 0 0 0"; from=1
+    # the set-up (initial state, first predictions, output 0 and its checkpoint) is a run
+    # to t = 1e-3, subtracted from the first stretch like the others
+    prev=$(run c --n 4096 --beta 0.5 --until-time 0.001); from=1
     for T in 0.3 0.1 0.03 0.01; do
       b=$(run c --n 4096 --beta 0.5 --until-temperature "$T")
       row cooling 4096 0.5 "T/T0=$from..$T" $prev $b "$(load)"
