@@ -5,8 +5,8 @@
 #               at N in $SIZES: two runs of the same seed to until_time T1 and T2 (the
 #               second is the first continued: same seed, deterministic), the rates are the
 #               differences (T1 .. T2) so set-up and warm-up drop out;
-#   cooling     N = 4096, beta = 0.5, xi = 3, alpha = 0.9, eta = 0.007 to T/T(0) = 0.3, 0.1,
-#               0.03, 0.01: wall time per collision in each interval (flat?), set-up (a run
+#   cooling     N in $COOL_SIZES, beta = 0.5, xi = 3, alpha = 0.9, eta = 0.007 to T/T(0) = 0.3,
+#               0.1, 0.03, 0.01: cost per collision in each interval (flat?), set-up (a run
 #               to t = 1e-3) subtracted from the first;
 #   big         N = $BIG particles, rod fraction $BIG_BETA (default 0: spheres), to
 #               T/T(0) = $BIG_T with /usr/bin/time -v (wall, peak RSS, homogeneity at the end).
@@ -16,6 +16,7 @@ set -euo pipefail
 BIN=${HAFF:-target/release/haff}
 CSV=${CSV:-tables/event_bench.csv}
 SIZES=${SIZES:-"4096 32768 262144"}
+COOL_SIZES=${COOL_SIZES:-"4096 32768"}
 BIG=${BIG:-1000000}
 BIG_T=${BIG_T:-0.01}
 BIG_BETA=${BIG_BETA:-0}
@@ -25,7 +26,7 @@ trap 'rm -rf "$OUT"' EXIT
 if [ ! -s "$CSV" ]; then
   cat > "$CSV" <<EOF
 # haff event-engine benchmarks (issue 8), written by benches/event_bench.sh and benches/event_vs_soft.sh at commit $COMMIT; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
-# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-3 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big and e2e only); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
+# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-3 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big, e2e and the first cooling stretch); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
 case,N,beta,interval,events,collisions,quick,quick_fraction,wall_s,user_s,events_per_s,collisions_per_s,events_per_cpu_s,collisions_per_cpu_s,cpu_us_per_collision,peak_rss_mib,load_1min
 EOF
 fi
@@ -80,12 +81,16 @@ for what in ${@:-throughput cooling big}; do
   cooling)
     # the set-up (initial state, first predictions, output 0 and its checkpoint) is a run
     # to t = 1e-3, subtracted from the first stretch like the others
-    prev=$(run c --n 4096 --beta 0.5 --until-time 0.001); from=1
-    for T in 0.3 0.1 0.03 0.01; do
-      b=$(run c --n 4096 --beta 0.5 --until-temperature "$T")
-      row cooling 4096 0.5 "T/T0=$from..$T" $prev $b "$(load)"
-      tail -1 "$CSV"
-      prev=$b; from=$T
+    # at N in $COOL_SIZES (at 4096 a stretch takes half a second: fixed costs and the
+    # machine's noise show)
+    for N in $COOL_SIZES; do
+      prev=$(run c --n "$N" --beta 0.5 --until-time 0.001); from=1
+      for T in 0.3 0.1 0.03 0.01; do
+        b=$(run c --n "$N" --beta 0.5 --until-temperature "$T")
+        row cooling "$N" 0.5 "T/T0=$from..$T" $prev $b "$(load)"
+        tail -1 "$CSV"
+        prev=$b; from=$T
+      done
     done ;;
   big)
     b=$(run big --n "$BIG" --beta "$BIG_BETA" --until-temperature "$BIG_T" --outputs 5)

@@ -1384,6 +1384,25 @@ mod tests {
     use crate::dem::init::initial_state;
     use crate::dem::scene::{EngineChoice, Scene};
 
+    /// A fresh engine for a gas of `n` at rod fraction `beta`, aspect ratio `xi`, packing
+    /// fraction `eta` (α = 0.9).
+    fn engine(n: u64, beta: f64, xi: f64, eta: f64, seed: u64) -> EventEngine {
+        let sc = Scene {
+            n,
+            beta,
+            xi,
+            alpha: 0.9,
+            eta,
+            seed,
+            until_time: Some(1.0),
+            engine: EngineChoice::Event,
+            ..Scene::default()
+        };
+        let m = sc.model().unwrap();
+        let st = initial_state(&sc, &m).unwrap();
+        EventEngine::new(&m.particles(), &st).unwrap()
+    }
+
     /// After a cell crossing only the nine new cells are searched. Then no collision in
     /// reach may be left unscheduled: the earliest one a full search of the 27 cells finds
     /// must be no later than the particle's event or its partner's (a partner that collided
@@ -1394,19 +1413,7 @@ mod tests {
     #[test]
     fn a_crossing_search_leaves_no_collision_unscheduled() {
         for (beta, seed) in [(0.0, 3), (0.5, 4)] {
-            let sc = Scene {
-                n: 1500,
-                beta,
-                xi: 3.0,
-                eta: 0.05,
-                seed,
-                until_time: Some(1.0),
-                engine: EngineChoice::Event,
-                ..Scene::default()
-            };
-            let m = sc.model().unwrap();
-            let st = initial_state(&sc, &m).unwrap();
-            let mut e = EventEngine::new(&m.particles(), &st).unwrap();
+            let mut e = engine(1500, beta, 3.0, 0.05, seed);
             let (mut crossings, mut held_by_partner) = (0, 0);
             for _ in 0..40_000 {
                 let (i, t) = e.tree.first();
@@ -1449,20 +1456,7 @@ mod tests {
     /// partners, the next event of the queue.
     #[test]
     fn reorder_is_a_pure_relabelling() {
-        let sc = Scene {
-            n: 2000,
-            beta: 0.5,
-            xi: 2.0,
-            alpha: 0.9,
-            eta: 0.02,
-            seed: 5,
-            until_time: Some(1.0),
-            engine: EngineChoice::Event,
-            ..Scene::default()
-        };
-        let m = sc.model().unwrap();
-        let st = initial_state(&sc, &m).unwrap();
-        let mut e = EventEngine::new(&m.particles(), &st).unwrap();
+        let mut e = engine(2000, 0.5, 2.0, 0.02, 5);
         e.run_until(f64::INFINITY, 20_000);
         let (s0, c0, first0) = (e.current_state(), e.checkpoint_data(), e.tree.first().1);
         assert!(c0.order.iter().enumerate().all(|(i, &k)| k as usize == i));
