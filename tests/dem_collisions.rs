@@ -97,6 +97,25 @@ fn vn(m: &Model, s: &State) -> (f64, f64) {
     (v, g.overlap)
 }
 
+/// The separation `t` (in `[0, 4]` d along the approach line of `mk`) at which the
+/// surfaces touch, by 80 bisections of the sign of the gap (to the upper, overlapping
+/// side); `None` when the pair overlaps already at `t = 0`.
+fn touching(m: &Model, mk: &dyn Fn(f64) -> State) -> Option<f64> {
+    let (mut lo, mut hi) = (0.0, 4.0);
+    if vn(m, &mk(lo)).1 <= 0.0 {
+        return None;
+    }
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if vn(m, &mk(mid)).1 > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    Some(hi)
+}
+
 fn momenta(m: &Model, s: &State) -> ([f64; 3], [f64; 3]) {
     let mut p = [0.0; 3];
     let mut l = [0.0; 3];
@@ -160,19 +179,9 @@ fn random_pair(rng: &mut Xoshiro256PlusPlus, m: &Model, n_spheres: usize) -> Pai
             axis: axis.clone(),
             omega: omega.clone(),
         };
-        // Bisect the separation t along e at which the surfaces touch.
-        let (mut lo, mut hi) = (0.0, 4.0);
-        if vn(m, &mk(lo)).1 <= 0.0 {
+        let Some(hi) = touching(m, &mk) else {
             continue;
-        }
-        for _ in 0..80 {
-            let mid = 0.5 * (lo + hi);
-            if vn(m, &mk(mid)).1 > 0.0 {
-                lo = mid
-            } else {
-                hi = mid
-            }
-        }
+        };
         let s = mk(hi + 1e-6);
         let (v, d) = vn(m, &s);
         // Approaching with a normal speed that is not grazing.
@@ -345,18 +354,9 @@ fn thermal_pair(rng: &mut Xoshiro256PlusPlus, m: &Model, n_spheres: usize) -> (f
             axis: axis.clone(),
             omega: omega.clone(),
         };
-        let (mut lo, mut hi) = (0.0, 4.0);
-        if vn(m, &mk(lo)).1 <= 0.0 {
+        let Some(hi) = touching(m, &mk) else {
             continue;
-        }
-        for _ in 0..80 {
-            let mid = 0.5 * (lo + hi);
-            if vn(m, &mk(mid)).1 > 0.0 {
-                lo = mid
-            } else {
-                hi = mid
-            }
-        }
+        };
         let s = mk(hi + 1e-9);
         let (v, d) = vn(m, &s);
         if d <= 0.0 && v < 0.0 {
@@ -418,8 +418,6 @@ fn rod_restitution_at_production_settings_flux_weighted_over_thermal_contacts() 
     ms.box_len = 40.0;
     let l = m.rod_half_length;
     let mu_min = 1.0 / (2.0 + 2.0 * l * l / m.rod_inertia);
-    let mut fine = m;
-    fine.dt /= 20.0;
     // samples of a kind: (w, r at production Δt, r at Δt/20, μ, |ω|², contact time)
     let sample = |m: &Model, n_spheres: usize, n: usize, seed: u64| {
         let mut fine = *m;

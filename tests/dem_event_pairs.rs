@@ -14,28 +14,10 @@ use haff::geometry::Rod;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+mod support;
+use support::{perp, unit};
+
 const ALPHA: f64 = 0.8;
-
-fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v = [
-            rng.random::<f64>() * 2.0 - 1.0,
-            rng.random::<f64>() * 2.0 - 1.0,
-            rng.random::<f64>() * 2.0 - 1.0,
-        ];
-        let n = dot(v, v);
-        if n > 1e-4 && n <= 1.0 {
-            let s = n.sqrt();
-            return [v[0] / s, v[1] / s, v[2] / s];
-        }
-    }
-}
-
-fn perp(rng: &mut Xoshiro256PlusPlus, u: [f64; 3], mag: f64) -> [f64; 3] {
-    let w = cross(u, unit(rng));
-    let n = dot(w, w).sqrt();
-    [w[0] / n * mag, w[1] / n * mag, w[2] / n * mag]
-}
 
 fn body(rod: &Rod, is_rod: bool, x: [f64; 3], v: [f64; 3], u: [f64; 3], w: [f64; 3]) -> Body {
     // the shapes of a sphere (σ = 1/2) and of `rod`; the box, inertia and α are unused

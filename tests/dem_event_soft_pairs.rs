@@ -26,6 +26,9 @@ use haff::dem::state::{Model, State};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+mod support;
+use support::{perp, unit};
+
 const ALPHA: f64 = 0.8;
 const BOX: f64 = 30.0;
 /// Time from the start to the (hard) contact (units `d √(m/T(0))`).
@@ -35,27 +38,6 @@ const T_HIT: f64 = 0.1;
 const T_AFTER: f64 = 0.15;
 /// Geometries per kind.
 const CASES: usize = 36;
-
-fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
-    loop {
-        let v = [
-            rng.random::<f64>() * 2.0 - 1.0,
-            rng.random::<f64>() * 2.0 - 1.0,
-            rng.random::<f64>() * 2.0 - 1.0,
-        ];
-        let n = dot(v, v);
-        if n > 1e-4 && n <= 1.0 {
-            let s = n.sqrt();
-            return [v[0] / s, v[1] / s, v[2] / s];
-        }
-    }
-}
-
-fn perp(rng: &mut Xoshiro256PlusPlus, u: [f64; 3], mag: f64) -> [f64; 3] {
-    let w = cross(u, unit(rng));
-    let n = dot(w, w).sqrt();
-    [w[0] / n * mag, w[1] / n * mag, w[2] / n * mag]
-}
 
 /// The soft model of level `eps` (overlap tolerance) and `spc` (steps per contact) from the
 /// scene's own rules, in a box large enough for two particles.
