@@ -79,10 +79,9 @@ for what in ${@:-throughput cooling big}; do
       done
     done ;;
   cooling)
-    # the set-up (initial state, first predictions, output 0 and its checkpoint) is a run
-    # to t = 1e-3, subtracted from the first stretch like the others
     # at N in $COOL_SIZES (at 4096 a stretch takes half a second: fixed costs and the
-    # machine's noise show)
+    # machine's noise show); the set-up (initial state, first predictions, output 0 and
+    # its checkpoint) is a run to t = 1e-3, subtracted from the first stretch like the others
     for N in $COOL_SIZES; do
       prev=$(run c --n "$N" --beta 0.5 --until-time 0.001); from=1
       for T in 0.3 0.1 0.03 0.01; do

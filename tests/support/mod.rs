@@ -44,13 +44,8 @@ pub fn unit(rng: &mut Xoshiro256PlusPlus) -> [f64; 3] {
 /// A vector of length `mag` perpendicular to the unit vector `u`, in a uniformly random
 /// direction (`u × e` for a random unit `e`, normalised).
 pub fn perp(rng: &mut Xoshiro256PlusPlus, u: [f64; 3], mag: f64) -> [f64; 3] {
-    let e = unit(rng);
-    let w = [
-        u[1] * e[2] - u[2] * e[1],
-        u[2] * e[0] - u[0] * e[2],
-        u[0] * e[1] - u[1] * e[0],
-    ];
-    let n = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let w = haff::dem::contact::cross(u, unit(rng));
+    let n = haff::dem::contact::dot(w, w).sqrt();
     [w[0] / n * mag, w[1] / n * mag, w[2] / n * mag]
 }
 

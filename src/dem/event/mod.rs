@@ -156,6 +156,27 @@ struct Pending {
     partner_count: u64,
 }
 
+impl Pending {
+    /// As stored in a checkpoint: time (bits), kind, partner, partner's counter.
+    fn to_bits(self) -> (u64, Kind, u32, u64) {
+        (
+            self.t.to_bits(),
+            self.kind,
+            self.partner,
+            self.partner_count,
+        )
+    }
+    /// From a checkpoint (the inverse of [`Pending::to_bits`]).
+    fn from_bits(&(t, kind, partner, partner_count): &(u64, Kind, u32, u64)) -> Self {
+        Pending {
+            t: f64::from_bits(t),
+            kind,
+            partner,
+            partner_count,
+        }
+    }
+}
+
 const NOTHING: Pending = Pending {
     t: f64::INFINITY,
     kind: Kind::Nothing,
@@ -613,24 +634,9 @@ impl EventEngine {
             c.stats,
         );
         e.quick_dt = f64::from_bits(c.quick_dt);
-        let times: Vec<f64> = c.pending.iter().map(|q| f64::from_bits(q.0)).collect();
-        e.ev = c
-            .pending
-            .iter()
-            .map(|&(t, kind, partner, partner_count)| Pending {
-                t: f64::from_bits(t),
-                kind,
-                partner,
-                partner_count,
-            })
-            .collect();
+        e.ev = c.pending.iter().map(Pending::from_bits).collect();
+        let times: Vec<f64> = e.ev.iter().map(|q| q.t).collect();
         e.tree = Tree::new(&times);
-        let unpack = |&(t, kind, partner, partner_count): &(u64, Kind, u32, u64)| Pending {
-            t: f64::from_bits(t),
-            kind,
-            partner,
-            partner_count,
-        };
         if c.candidate.is_empty() && c.cover.is_empty() {
             // written before candidates were kept: what its searches knew is lost
             e.predict_all();
@@ -639,7 +645,7 @@ impl EventEngine {
                 problem: "corrupt event checkpoint: array lengths differ",
             });
         } else {
-            e.cand = c.candidate.iter().map(unpack).collect();
+            e.cand = c.candidate.iter().map(Pending::from_bits).collect();
             e.cover = c.cover.iter().map(|&b| f64::from_bits(b)).collect();
         }
         if !c.order.is_empty() {
@@ -664,17 +670,9 @@ impl EventEngine {
             local_time: self.tl.iter().map(|t| t.to_bits()).collect(),
             counter: self.count.clone(),
             cell: self.grid.cell.clone(),
-            pending: self
-                .ev
-                .iter()
-                .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
-                .collect(),
+            pending: self.ev.iter().map(|q| q.to_bits()).collect(),
             last: self.last.iter().map(|&(k, t)| (k, t.to_bits())).collect(),
-            candidate: self
-                .cand
-                .iter()
-                .map(|q| (q.t.to_bits(), q.kind, q.partner, q.partner_count))
-                .collect(),
+            candidate: self.cand.iter().map(|q| q.to_bits()).collect(),
             cover: self.cover.iter().map(|t| t.to_bits()).collect(),
             order: if self.id.iter().enumerate().all(|(i, &k)| k as usize == i) {
                 Vec::new()
