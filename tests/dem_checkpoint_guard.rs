@@ -101,6 +101,16 @@ fn corruptions(engine: &str) {
     // content the same (e.g. `e` -> `E` in an exponent)
     let raw = std::fs::read(orig.join("checkpoint.json")).unwrap();
     let same: Checkpoint = serde_json::from_slice(&raw).unwrap();
+    // the file is exactly the compact JSON of its content, the checksum spliced in where
+    // formatting the checkpoint with it would put it
+    assert_eq!(
+        serde_json::to_vec(&same).unwrap(),
+        raw,
+        "{engine}: the file is not the compact JSON of its content"
+    );
+    let mut unhashed = same.clone();
+    unhashed.content_sha256 = None;
+    assert_eq!(unhashed.into_file_bytes().unwrap(), raw, "{engine}");
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
     let mut refusals = 0;
     for k in 0..12 {

@@ -125,6 +125,29 @@ impl Checkpoint {
         Ok(crate::calibrate::sweep::sha256_hex(&bytes))
     }
 
+    /// The file's bytes: the compact JSON with `content_sha256` set to the hash of the
+    /// same JSON with it `null` ([`Checkpoint::content_hash`]), byte for byte what
+    /// formatting the checkpoint with that hash gives. The field is the last one written,
+    /// so the hash is spliced into one formatting instead of formatting twice (and
+    /// cloning once): a 10⁶-particle checkpoint is 370 MB.
+    pub fn into_file_bytes(mut self) -> Result<Vec<u8>> {
+        const TAIL: &[u8] = b",\"content_sha256\":null}";
+        self.content_sha256 = None;
+        let mut bytes = serde_json::to_vec(&self).map_err(|e| HaffError::Io {
+            context: "formatting the checkpoint".into(),
+            source: std::io::Error::other(e),
+        })?;
+        if !bytes.ends_with(TAIL) {
+            return Err(HaffError::Checkpoint {
+                problem: "formatting the checkpoint: its checksum field is not the last one",
+            });
+        }
+        let hash = crate::calibrate::sweep::sha256_hex(&bytes);
+        bytes.truncate(bytes.len() - b"null}".len());
+        bytes.extend_from_slice(format!("\"{hash}\"}}").as_bytes());
+        Ok(bytes)
+    }
+
     /// Why this checkpoint cannot continue the run of `scene` (issue 11): the particle
     /// state of its engine against the scene's counts and box
     /// ([`crate::dem::state::check_restored`] and the engines' own checks), and the driver
@@ -626,7 +649,7 @@ fn save_checkpoint(backend: &mut dyn Engine, setup: &RunSetup, st: &DriverState)
         EngineCheckpoint::SoftState(s) => (None, Some(s), None),
         EngineCheckpoint::Event(e) => (None, None, Some(e)),
     };
-    let mut c = Checkpoint {
+    let c = Checkpoint {
         version: env!("CARGO_PKG_VERSION").into(),
         scene: setup.scene.clone(),
         driver: st.clone(),
@@ -635,12 +658,7 @@ fn save_checkpoint(backend: &mut dyn Engine, setup: &RunSetup, st: &DriverState)
         event,
         content_sha256: None,
     };
-    c.content_sha256 = Some(c.content_hash()?);
-    let text = serde_json::to_vec(&c).map_err(|e| HaffError::Io {
-        context: "formatting the checkpoint".into(),
-        source: std::io::Error::other(e),
-    })?;
-    write_atomic(&checkpoint_path(out), &text)
+    write_atomic(&checkpoint_path(out), &c.into_file_bytes()?)
 }
 
 /// Take the lock of a run directory (`.haff.lock`, an exclusive advisory file lock held

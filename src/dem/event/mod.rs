@@ -35,6 +35,9 @@
 //! The dynamic cell lists are this engine's own (linked lists updated at each crossing):
 //! the soft engine's cell lists are rebuilt in bulk once per epoch (a counting sort of
 //! all particles) and do not fit an engine that moves one particle at a time.
+//! At large N the loop waits on memory more than it computes: the arrays sit on huge
+//! pages, each event asks for its particle's data at once (the private module `cache`),
+//! and a relabelling permutes the arrays in place.
 //!
 //! Velocity rescaling ([§7](crate::theory::notes::simulation)) as in the soft engine: every particle is brought to
 //! the current time, all `v`, `ω` are multiplied by `c`, the clock's origin is moved to
@@ -62,6 +65,7 @@
 //! times, counters and pending events, as IEEE bits) continues bitwise like the
 //! uninterrupted run, and the numbers do not depend on the rayon thread count.
 
+mod cache;
 pub mod predict;
 pub mod queue;
 
@@ -70,6 +74,7 @@ use crate::dem::engine::{Advanced, Clock, Engine, EngineCheckpoint, HealthMemory
 use crate::dem::flight::{project_perp, rotate, wrap};
 use crate::dem::state::{Particles, State, Sums};
 use crate::error::{HaffError, Result};
+use cache::{huge_pages, permute, prefetch};
 use predict::{PairOutcome, PredictStats, rod_pair, sphere_sphere};
 use queue::Tree;
 use serde::{Deserialize, Serialize};
@@ -457,6 +462,17 @@ pub struct EventEngine {
     /// [`EventEngine::max_overlap`] at (events processed, clock bits): the health check
     /// and the output row after one advance ask for the same scan
     overlap_memo: Option<(u64, u64, f64)>,
+    /// work arrays of [`EventEngine::reorder`], kept between relabellings
+    scratch: Scratch,
+}
+
+/// Work arrays of a relabelling, kept so that each one allocates nothing (a fresh 10⁶-
+/// element array costs its page faults every time, and loses its huge pages).
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    perm: Vec<usize>,
+    inv: Vec<u32>,
+    seen: Vec<bool>,
 }
 
 use crate::dem::cpu::{from_bits as unbits3, to_bits as bits3};
@@ -555,10 +571,10 @@ impl EventEngine {
         let mut grid = Grid {
             nc,
             side: p.box_len / nc as f64,
-            head: vec![NONE; nc * nc * nc],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
-            cell: cells,
+            head: huge_pages(&vec![NONE; nc * nc * nc]),
+            next: huge_pages(&vec![NONE; n]),
+            prev: huge_pages(&vec![NONE; n]),
+            cell: huge_pages(&cells),
         };
         grid.rebuild();
         EventEngine {
@@ -569,19 +585,20 @@ impl EventEngine {
             } else {
                 0.0
             },
-            x,
-            v,
-            u,
-            w,
-            tl,
-            count,
-            ev: vec![NOTHING; n],
-            cand: vec![NOTHING; n],
-            cover: vec![f64::NEG_INFINITY; n],
-            last,
-            id: (0..n as u32).collect(),
+            x: huge_pages(&x),
+            v: huge_pages(&v),
+            u: huge_pages(&u),
+            w: huge_pages(&w),
+            tl: huge_pages(&tl),
+            count: huge_pages(&count),
+            ev: huge_pages(&vec![NOTHING; n]),
+            cand: huge_pages(&vec![NOTHING; n]),
+            cover: huge_pages(&vec![f64::NEG_INFINITY; n]),
+            last: huge_pages(&last),
+            id: huge_pages(&(0..n as u32).collect::<Vec<_>>()),
             grid,
             tree: Tree::new(&vec![f64::INFINITY; n]),
+            scratch: Scratch::default(),
             now,
             quick_dt: QUICK_RECOLLISION,
             stats,
@@ -634,9 +651,10 @@ impl EventEngine {
             c.stats,
         );
         e.quick_dt = f64::from_bits(c.quick_dt);
-        e.ev = c.pending.iter().map(Pending::from_bits).collect();
-        let times: Vec<f64> = e.ev.iter().map(|q| q.t).collect();
-        e.tree = Tree::new(&times);
+        for (q, b) in e.ev.iter_mut().zip(&c.pending) {
+            *q = Pending::from_bits(b);
+        }
+        e.tree.reset(e.ev.iter().map(|q| q.t));
         if c.candidate.is_empty() && c.cover.is_empty() {
             // written before candidates were kept: what its searches knew is lost
             e.predict_all();
@@ -645,8 +663,12 @@ impl EventEngine {
                 problem: "corrupt event checkpoint: array lengths differ",
             });
         } else {
-            e.cand = c.candidate.iter().map(Pending::from_bits).collect();
-            e.cover = c.cover.iter().map(|&b| f64::from_bits(b)).collect();
+            for (q, b) in e.cand.iter_mut().zip(&c.candidate) {
+                *q = Pending::from_bits(b);
+            }
+            for (q, &b) in e.cover.iter_mut().zip(&c.cover) {
+                *q = f64::from_bits(b);
+            }
         }
         if !c.order.is_empty() {
             if c.order.len() != n {
@@ -654,7 +676,7 @@ impl EventEngine {
                     problem: "corrupt event checkpoint: array lengths differ",
                 });
             }
-            e.id = c.order.clone();
+            e.id.copy_from_slice(&c.order);
         }
         Ok(e)
     }
@@ -868,10 +890,20 @@ impl EventEngine {
         let (lp, lt) = self.last[i];
         let mut st = self.stats.predict;
         for &cell in cells {
+            prefetch(&self.grid.head[cell]);
+        }
+        for &cell in cells {
             let mut k = self.grid.head[cell];
             while k != NONE {
                 let ku = k as usize;
                 k = self.grid.next[ku];
+                if k != NONE {
+                    // the next partner's state, while this one is searched
+                    let kn = k as usize;
+                    prefetch(&self.x[kn]);
+                    prefetch(&self.v[kn]);
+                    prefetch(&self.tl[kn]);
+                }
                 if ku == i {
                     continue;
                 }
@@ -994,6 +1026,7 @@ impl EventEngine {
             }
             Kind::Collision => {
                 let j = e.partner as usize;
+                self.prefetch_particle(j);
                 if self.count[j] != e.partner_count {
                     self.stats.stale += 1;
                     self.predict(i);
@@ -1047,6 +1080,29 @@ impl EventEngine {
         }
     }
 
+    /// Start loading everything an event of particle `i` reads or writes (its event, state,
+    /// counters, cell-list links and queue path) at once, before the first use: see
+    /// [`prefetch`].
+    #[inline(always)]
+    fn prefetch_particle(&self, i: usize) {
+        prefetch(&self.ev[i]);
+        prefetch(&self.x[i]);
+        prefetch(&self.v[i]);
+        prefetch(&self.tl[i]);
+        prefetch(&self.count[i]);
+        prefetch(&self.cand[i]);
+        prefetch(&self.cover[i]);
+        prefetch(&self.last[i]);
+        prefetch(&self.grid.cell[i]);
+        prefetch(&self.grid.next[i]);
+        prefetch(&self.grid.prev[i]);
+        if i >= self.ns {
+            prefetch(&self.u[i - self.ns]);
+            prefetch(&self.w[i - self.ns]);
+        }
+        self.tree.prefetch_path(i);
+    }
+
     /// Run events up to the simulated time `t_end` (or `max_events` events); returns
     /// whether `t_end` was reached (then the clock stands at `t_end`).
     pub fn run_until(&mut self, t_end: f64, max_events: u64) -> bool {
@@ -1056,6 +1112,7 @@ impl EventEngine {
                 self.now = t_end;
                 return true;
             }
+            self.prefetch_particle(i);
             self.now = t;
             self.process(i);
             let n = self.x.len();
@@ -1086,45 +1143,42 @@ impl EventEngine {
         let key =
             |c: [u32; 3]| spread(c[0] as u64) << 2 | spread(c[1] as u64) << 1 | spread(c[2] as u64);
         let (n, ns) = (self.x.len(), self.ns);
-        let mut perm: Vec<usize> = (0..n).collect();
-        perm[..ns].sort_by_key(|&i| (key(self.grid.cell[i]), i));
-        perm[ns..].sort_by_key(|&i| (key(self.grid.cell[i]), i));
-        let mut inv = vec![0u32; n];
-        for (new, &old) in perm.iter().enumerate() {
-            inv[old] = new as u32;
+        let mut sc = std::mem::take(&mut self.scratch);
+        sc.perm.clear();
+        sc.perm.extend(0..n);
+        // the keys are distinct (slot last): an unstable sort gives the one order
+        let cell = &self.grid.cell;
+        sc.perm[..ns].sort_unstable_by_key(|&i| (key(cell[i]), i));
+        sc.perm[ns..].sort_unstable_by_key(|&i| (key(cell[i]), i));
+        sc.inv.resize(n, 0);
+        for (new, &old) in sc.perm.iter().enumerate() {
+            sc.inv[old] = new as u32;
         }
+        sc.seen.resize(n, false);
+        let (perm, seen) = (&sc.perm[..], &mut sc.seen[..]);
+        permute(&mut self.x, perm, 0, seen);
+        permute(&mut self.v, perm, 0, seen);
+        permute(&mut self.tl, perm, 0, seen);
+        permute(&mut self.count, perm, 0, seen);
+        permute(&mut self.id, perm, 0, seen);
+        permute(&mut self.grid.cell, perm, 0, seen);
+        permute(&mut self.u, &perm[ns..], ns, seen);
+        permute(&mut self.w, &perm[ns..], ns, seen);
+        permute(&mut self.ev, perm, 0, seen);
+        permute(&mut self.cand, perm, 0, seen);
+        permute(&mut self.cover, perm, 0, seen);
+        permute(&mut self.last, perm, 0, seen);
+        let inv = &sc.inv;
         let map = |k: u32| if k == NONE { NONE } else { inv[k as usize] };
-        fn take<T: Copy>(a: &[T], perm: &[usize]) -> Vec<T> {
-            perm.iter().map(|&o| a[o]).collect()
+        for e in self.ev.iter_mut().chain(self.cand.iter_mut()) {
+            e.partner = map(e.partner);
         }
-        self.x = take(&self.x, &perm);
-        self.v = take(&self.v, &perm);
-        self.tl = take(&self.tl, &perm);
-        self.count = take(&self.count, &perm);
-        self.id = take(&self.id, &perm);
-        self.grid.cell = take(&self.grid.cell, &perm);
-        let rods: Vec<usize> = perm[ns..].iter().map(|&o| o - ns).collect();
-        self.u = take(&self.u, &rods);
-        self.w = take(&self.w, &rods);
-        let remap = |a: &[Pending]| -> Vec<Pending> {
-            perm.iter()
-                .map(|&o| {
-                    let mut e = a[o];
-                    e.partner = map(e.partner);
-                    e
-                })
-                .collect()
-        };
-        self.ev = remap(&self.ev);
-        self.cand = remap(&self.cand);
-        self.cover = take(&self.cover, &perm);
-        self.last = perm
-            .iter()
-            .map(|&o| (map(self.last[o].0), self.last[o].1))
-            .collect();
+        for l in &mut self.last {
+            l.0 = map(l.0);
+        }
+        self.scratch = sc;
         self.grid.rebuild();
-        let times: Vec<f64> = self.ev.iter().map(|e| e.t).collect();
-        self.tree = Tree::new(&times);
+        self.tree.reset(self.ev.iter().map(|e| e.t));
     }
 
     /// Raw sums (simulated units) at the current time.

@@ -10,6 +10,10 @@
 //! next to it in memory), never the time of a winner looked up elsewhere: at N = 10⁶ the
 //! winners are scattered over 8 MB of times, one cache miss per level.
 
+/// Levels of a leaf's path that [`Tree::prefetch_path`] asks for: the 2¹⁴ nodes (256 KiB)
+/// nearest the root stay in a core's cache, the rest of a 10⁶-leaf tree does not.
+const PREFETCH_LEVELS: usize = 8;
+
 /// One node: the winner's event time and index.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Node {
@@ -41,23 +45,31 @@ impl Tree {
     pub fn new(times: &[f64]) -> Self {
         let n = times.len().max(1);
         let size = n.next_power_of_two();
-        let mut node = vec![
-            Node {
-                t: f64::INFINITY,
-                i: 0
-            };
-            2 * size
-        ];
+        let none = Node {
+            t: f64::INFINITY,
+            i: 0,
+        };
+        let mut tree = Tree {
+            size,
+            node: super::cache::huge_pages(&vec![none; 2 * size]),
+        };
+        tree.reset(times.iter().copied());
+        tree
+    }
+
+    /// Set every leaf anew, from `times` (the leaves beyond them to `+∞`), in place.
+    pub fn reset(&mut self, times: impl Iterator<Item = f64>) {
+        let size = self.size;
+        let mut times = times;
         for i in 0..size {
-            node[size + i] = Node {
-                t: times.get(i).copied().unwrap_or(f64::INFINITY),
+            self.node[size + i] = Node {
+                t: times.next().unwrap_or(f64::INFINITY),
                 i: i as u32,
             };
         }
         for k in (1..size).rev() {
-            node[k] = winner(node[2 * k], node[2 * k + 1]);
+            self.node[k] = winner(self.node[2 * k], self.node[2 * k + 1]);
         }
-        Tree { size, node }
     }
 
     /// Set particle `i`'s event time.
@@ -69,6 +81,20 @@ impl Tree {
             let w = winner(self.node[k & !1], self.node[k | 1]);
             k >>= 1;
             self.node[k] = w;
+        }
+    }
+
+    /// Start loading the lowest levels of leaf `i`'s path, where an update of `i` misses
+    /// the cache (the levels near the root stay in it); the prefetch hint of the event engine.
+    #[inline]
+    pub fn prefetch_path(&self, i: usize) {
+        let mut k = self.size + i;
+        for _ in 0..PREFETCH_LEVELS {
+            if k == 0 {
+                break;
+            }
+            super::cache::prefetch(&self.node[k]);
+            k >>= 1;
         }
     }
 
