@@ -20,14 +20,16 @@ COOL_SIZES=${COOL_SIZES:-"4096 32768"}
 BIG=${BIG:-1000000}
 BIG_T=${BIG_T:-0.01}
 BIG_BETA=${BIG_BETA:-0}
-COMMIT=$(git rev-parse --short=7 HEAD 2>/dev/null || echo unknown)
+# the commit of the binary measured (its --version), written in every row
+COMMIT=$("$BIN" --version | sed -n 's/.*commit \([0-9a-f]\{7\}\).*/\1/p')
+COMMIT=${COMMIT:-unknown}
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 if [ ! -s "$CSV" ]; then
   cat > "$CSV" <<EOF
-# haff event-engine benchmarks (issue 8), written by benches/event_bench.sh and benches/event_vs_soft.sh at commit $COMMIT; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
-# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-3 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big, e2e and the first cooling stretch); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); one run per line (no seeds: these are costs, not physics)
-case,N,beta,interval,events,collisions,quick,quick_fraction,wall_s,user_s,events_per_s,collisions_per_s,events_per_cpu_s,collisions_per_cpu_s,cpu_us_per_collision,peak_rss_mib,load_1min
+# haff event-engine benchmarks (issue 8), written by benches/event_bench.sh and benches/event_vs_soft.sh; reduced units (time in d sqrt(m/T0), T in T0); alpha = 0.9, eta = 0.007, xi = 3
+# columns: case; N; beta; interval = the simulated stretch measured (until_time t1..t2, or T/T0 from..to); events, collisions, quick = quick re-collisions (same pair within 1e-3 d sqrt(m/T_sim), made elastic by the TC rule) in that stretch; quick_fraction = quick/collisions; wall_s = the driver's wall time (run.json wall_time_s_this_invocation, from set-up to the end), user_s = user CPU seconds (/usr/bin/time -v), both as differences of two runs (big: one run); events_per_s, collisions_per_s = per wall second; events_per_cpu_s, collisions_per_cpu_s = per user CPU second (the machine is shared: CPU time is the fairer cost); cpu_us_per_collision; peak_rss_mib (big, e2e and the first cooling stretch); load_1min = 1-minute load average of the 2-core machine when the stretch ended (other jobs share it: rates are lower bounds); commit = the measured haff binary's commit (haff --version); one run per line (no seeds: these are costs, not physics)
+case,N,beta,interval,events,collisions,quick,quick_fraction,wall_s,user_s,events_per_s,collisions_per_s,events_per_cpu_s,collisions_per_cpu_s,cpu_us_per_collision,peak_rss_mib,load_1min,commit
 EOF
 fi
 
@@ -51,17 +53,17 @@ print(w["events"], w["collisions"], w["quick_recollisions"], wall, f("User time"
 PY
 }
 load() { cut -d' ' -f1 /proc/loadavg; }
-row() { # case n beta interval a(6 numbers) b(6 numbers)
+row() { # case n beta interval a(6 numbers) b(6 numbers) load commit
   python3 - "$@" <<'PY' >> "$CSV"
 import sys
 case, n, beta, interval = sys.argv[1:5]
 a = [float(x) for x in sys.argv[5:11]]
 b = [float(x) for x in sys.argv[11:17]]
-load = sys.argv[17]
+load, commit = sys.argv[17], sys.argv[18]
 ev, co, qu, wall, user = (b[i] - a[i] for i in range(5))
 rss = f"{b[5]:.0f}" if a[0] == 0 or interval.startswith("T/T0=1..") else ""
 print(f"{case},{n},{beta},{interval},{ev:.0f},{co:.0f},{qu:.0f},{qu/co:.3f},{wall:.2f},{user:.2f},"
-      f"{ev/wall:.4g},{co/wall:.4g},{ev/user:.4g},{co/user:.4g},{1e6*user/co:.3g},{rss},{load}")
+      f"{ev/wall:.4g},{co/wall:.4g},{ev/user:.4g},{co/user:.4g},{1e6*user/co:.3g},{rss},{load},{commit}")
 PY
 }
 
@@ -74,7 +76,7 @@ for what in ${@:-throughput cooling big}; do
         T2=$([ "$BETA" = 0 ] && echo 110 || echo 60)
         a=$(run a --n "$N" --beta "$BETA" --until-time 10)
         b=$(run b --n "$N" --beta "$BETA" --until-time "$T2")
-        row throughput "$N" "$BETA" "t=10..$T2" $a $b "$(load)"
+        row throughput "$N" "$BETA" "t=10..$T2" $a $b "$(load)" "$COMMIT"
         tail -1 "$CSV"
       done
     done ;;
@@ -86,14 +88,14 @@ for what in ${@:-throughput cooling big}; do
       prev=$(run c --n "$N" --beta 0.5 --until-time 0.001); from=1
       for T in 0.3 0.1 0.03 0.01; do
         b=$(run c --n "$N" --beta 0.5 --until-temperature "$T")
-        row cooling "$N" 0.5 "T/T0=$from..$T" $prev $b "$(load)"
+        row cooling "$N" 0.5 "T/T0=$from..$T" $prev $b "$(load)" "$COMMIT"
         tail -1 "$CSV"
         prev=$b; from=$T
       done
     done ;;
   big)
     b=$(run big --n "$BIG" --beta "$BIG_BETA" --until-temperature "$BIG_T" --outputs 5)
-    row big "$BIG" "$BIG_BETA" "T/T0=1..$BIG_T" 0 0 0 0 0 0 $b "$(load)"
+    row big "$BIG" "$BIG_BETA" "T/T0=1..$BIG_T" 0 0 0 0 0 0 $b "$(load)" "$COMMIT"
     tail -1 "$CSV"
     python3 -c 'import json,sys; r=json.load(open(sys.argv[1])); print("homogeneity:", json.dumps(r.get("homogeneity")))' "$OUT/big/run.json" ;;
   esac
