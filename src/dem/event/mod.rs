@@ -276,6 +276,26 @@ impl Grid {
         }
         out
     }
+    /// Cell `c` first, then the 13 of its neighbours whose offset `(dx, dy, dz)` is
+    /// positive in the lexicographic order: of two neighbouring cells, exactly one is in
+    /// the other's list (`nc ≥ 3`, so the offsets `d` and `−d` are distinct cells).
+    fn forward(&self, c: [u32; 3]) -> [usize; 14] {
+        let nc = self.nc as u32;
+        let m = |a: u32, d: u32| (a + d + nc - 1) % nc;
+        let mut out = [self.index(c); 14];
+        let mut q = 1;
+        for dx in 0..3 {
+            for dy in 0..3 {
+                for dz in 0..3 {
+                    if (dx, dy, dz) > (1, 1, 1) {
+                        out[q] = self.index([m(c[0], dx), m(c[1], dy), m(c[2], dz)]);
+                        q += 1;
+                    }
+                }
+            }
+        }
+        out
+    }
     /// The 27 cells around `c` (distinct: `nc ≥ 3`).
     fn around(&self, c: [u32; 3]) -> [usize; 27] {
         let nc = self.nc as u32;
@@ -470,6 +490,7 @@ pub struct EventEngine {
 /// element array costs its page faults every time, and loses its huge pages).
 #[derive(Debug, Clone, Default)]
 struct Scratch {
+    keyed: Vec<(u64, u32)>,
     perm: Vec<usize>,
     inv: Vec<u32>,
     seen: Vec<bool>,
@@ -1144,12 +1165,15 @@ impl EventEngine {
             |c: [u32; 3]| spread(c[0] as u64) << 2 | spread(c[1] as u64) << 1 | spread(c[2] as u64);
         let (n, ns) = (self.x.len(), self.ns);
         let mut sc = std::mem::take(&mut self.scratch);
-        sc.perm.clear();
-        sc.perm.extend(0..n);
-        // the keys are distinct (slot last): an unstable sort gives the one order
+        // (cell key, slot), spheres and rods apart: distinct, so an unstable sort gives
+        // the one order; the keys computed once, in slot order
         let cell = &self.grid.cell;
-        sc.perm[..ns].sort_unstable_by_key(|&i| (key(cell[i]), i));
-        sc.perm[ns..].sort_unstable_by_key(|&i| (key(cell[i]), i));
+        sc.keyed.clear();
+        sc.keyed.extend((0..n).map(|i| (key(cell[i]), i as u32)));
+        sc.keyed[..ns].sort_unstable();
+        sc.keyed[ns..].sort_unstable();
+        sc.perm.clear();
+        sc.perm.extend(sc.keyed.iter().map(|&(_, i)| i as usize));
         sc.inv.resize(n, 0);
         for (new, &old) in sc.perm.iter().enumerate() {
             sc.inv[old] = new as u32;
@@ -1238,21 +1262,25 @@ impl EventEngine {
         let x: Vec<[f64; 3]> = (0..n).map(|i| self.position_at(i, self.now)).collect();
         let mut worst: f64 = 0.0;
         for i in 0..n {
-            let reach_i = self.reach_of(i);
-            for &cell in &self.grid.around(self.grid.cell[i]) {
+            // each pair once: partners in i's own cell above i, and all of those in the
+            // 13 cells of the forward half of its neighbourhood
+            let cells = self.grid.forward(self.grid.cell[i]);
+            for (q, &cell) in cells.iter().enumerate() {
                 let mut k = self.grid.head[cell];
                 while k != NONE {
                     let ku = k as usize;
                     k = self.grid.next[ku];
-                    if ku <= i {
+                    if q == 0 && ku <= i {
                         continue;
                     }
-                    let r = min_image(x[i], x[ku], b);
-                    let reach = reach_i + self.reach_of(ku);
+                    // the lower slot first, whichever side found the pair
+                    let (a, c) = (i.min(ku), i.max(ku));
+                    let r = min_image(x[a], x[c], b);
+                    let reach = self.reach_of(a) + self.reach_of(c);
                     if dot(r, r) > reach * reach {
                         continue;
                     }
-                    let g = geometry(&self.body_at(i, self.now), &self.body_at(ku, self.now), b);
+                    let g = geometry(&self.body_at(a, self.now), &self.body_at(c, self.now), b);
                     worst = worst.max(g.overlap);
                 }
             }
@@ -1500,6 +1528,43 @@ mod tests {
             assert_eq!(e.stats.null_collisions, 0, "beta {beta}");
             assert!(crossings > 10_000, "beta {beta}: {crossings} crossings");
             eprintln!("beta {beta}: {crossings} crossings, {held_by_partner} held by the partner");
+        }
+    }
+
+    /// The forward half-neighbourhoods of all cells name every pair of neighbouring
+    /// cells (and every cell with itself) exactly once, for the smallest grids too.
+    #[test]
+    fn forward_neighbourhoods_cover_each_pair_of_cells_once() {
+        for nc in [3usize, 4, 5] {
+            let grid = Grid {
+                nc,
+                side: 1.0,
+                head: vec![NONE; nc * nc * nc],
+                next: vec![],
+                prev: vec![],
+                cell: vec![],
+            };
+            let mut seen = std::collections::HashMap::new();
+            let cells = (0..nc as u32).flat_map(|a| {
+                (0..nc as u32).flat_map(move |b| (0..nc as u32).map(move |c| [a, b, c]))
+            });
+            for c in cells.clone() {
+                let f = grid.forward(c);
+                assert_eq!(f[0], grid.index(c));
+                for &k in &f {
+                    let key = (grid.index(c).min(k), grid.index(c).max(k));
+                    *seen.entry(key).or_insert(0) += 1;
+                }
+            }
+            let mut expected = std::collections::HashSet::new();
+            for c in cells {
+                for &k in &grid.around(c) {
+                    expected.insert((grid.index(c).min(k), grid.index(c).max(k)));
+                }
+            }
+            assert_eq!(seen.len(), expected.len(), "nc = {nc}");
+            assert!(seen.keys().all(|k| expected.contains(k)), "nc = {nc}");
+            assert!(seen.values().all(|&v| v == 1), "nc = {nc}: a pair twice");
         }
     }
 
