@@ -278,22 +278,11 @@ impl Grid {
     }
     /// Cell `c` first, then the 13 of its neighbours whose offset `(dx, dy, dz)` is
     /// positive in the lexicographic order: of two neighbouring cells, exactly one is in
-    /// the other's list (`nc ≥ 3`, so the offsets `d` and `−d` are distinct cells).
+    /// the other's list (`nc ≥ 3`, so the offsets `d` and `−d` are distinct cells). The
+    /// second half of [`Grid::around`], whose entry 13 is the offset `(0, 0, 0)`.
     fn forward(&self, c: [u32; 3]) -> [usize; 14] {
-        let nc = self.nc as u32;
-        let m = |a: u32, d: u32| (a + d + nc - 1) % nc;
-        let mut out = [self.index(c); 14];
-        let mut q = 1;
-        for dx in 0..3 {
-            for dy in 0..3 {
-                for dz in 0..3 {
-                    if (dx, dy, dz) > (1, 1, 1) {
-                        out[q] = self.index([m(c[0], dx), m(c[1], dy), m(c[2], dz)]);
-                        q += 1;
-                    }
-                }
-            }
-        }
+        let mut out = [0usize; 14];
+        out.copy_from_slice(&self.around(c)[13..]);
         out
     }
     /// The 27 cells around `c` (distinct: `nc ≥ 3`).
